@@ -121,6 +121,9 @@ class Observation:
     sectors: tuple[Sector, ...] = ()
     room: str | None = None
     """Room label where the environment knows it (synthetic houses); agents may use it as a caption."""
+    summary: str | None = None
+    """One sentence about the whole viewpoint, where the environment has one (the text world's NavGPT
+    ``observations_summarized``, written to follow the words "the scene from the viewpoint is a")."""
     has_panorama: bool = False
     panorama_size: tuple[int, int] | None = None
     """(width, height) of :meth:`NavEnv.panorama`, when there is one."""

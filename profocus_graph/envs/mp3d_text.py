@@ -9,6 +9,9 @@ What the agent perceives at a viewpoint, all precomputed public data (nothing is
   ``navgpt/observations_list``), its one-sentence summary (``observations_list_summarized``) and the
   objects within 3 m that NavGPT lists in it (``objects_list``: absolute heading in degrees and
   distance; NavGPT gives no elevation, so these carry 0.0, the horizon).
+- ``summary``: NavGPT's one sentence about the whole viewpoint (``navgpt/observations_summarized/
+  <scan>_summarized.json``, ``{viewpoint: sentence}``), which NavGPT's history quotes after "the scene
+  from the viewpoint is a".
 - ``objects``: the REVERIE BBox annotations, one :class:`SceneObject` per object. REVERIE gives a
   box ``[x, y, w, h]`` in each of the 36 discrete 640×480 views (60° vertical FOV) in which the
   object is visible; view ``ix = 12·level + k`` looks at absolute heading ``30°·k`` and elevation
@@ -71,6 +74,8 @@ MATCH_HEADING = math.radians(30.0)
 DATASETS = ("r2r", "reverie", "reverie-v2")
 N_SECTORS = 8
 SECTOR_SHAPE = "{viewpoint: [8 sector entries]}"
+SUMMARY_SHAPE = "{viewpoint: one sentence}"
+SUMMARY_PART = "observations_summarized"
 BBOX_SHAPE = "{viewpoint: {obj_id: {name, visible_pos, bbox2d}}}"
 SECTOR = 2 * math.pi / N_SECTORS
 
@@ -212,20 +217,25 @@ class Mp3dTextWorld(World):
             self.missing[part] += 1
             self.missing_viewpoints.add((part, scan, viewpoint))
 
+    def _navgpt_file(self, part: str, scan: str) -> Path:
+        name = f"{scan}_summarized.json" if part == SUMMARY_PART else f"{scan}.json"
+        return self.root.root / "navgpt" / part / name
+
     def _navgpt_scan(self, part: str, scan: str) -> dict:
         key = (part, scan)
         got = self._navgpt.get(key)
         if got is None:
             got = {}
+            shape = SUMMARY_SHAPE if part == SUMMARY_PART else SECTOR_SHAPE
             if self.root.has("navgpt", part):
-                f = self.root.root / "navgpt" / part / f"{scan}.json"
+                f = self._navgpt_file(part, scan)
                 if f.exists():
                     try:
                         got = json.loads(f.read_text())
                     except json.JSONDecodeError as e:
-                        raise DataError(f"{f}: not valid JSON ({e}); expected {SECTOR_SHAPE}") from None
+                        raise DataError(f"{f}: not valid JSON ({e}); expected {shape}") from None
                     if not isinstance(got, dict):
-                        raise DataError(f"{f}: expected an object {SECTOR_SHAPE}, got {type(got).__name__}")
+                        raise DataError(f"{f}: expected an object {shape}, got {type(got).__name__}")
             with self._lock:
                 self._navgpt[key] = got
         return got
@@ -236,7 +246,7 @@ class Mp3dTextWorld(World):
             self._note_missing(part, scan, viewpoint)
             return None
         if not (isinstance(entry, list) and len(entry) == N_SECTORS):
-            f = self.root.root / "navgpt" / part / f"{scan}.json"
+            f = self._navgpt_file(part, scan)
             raise DataError(f"{f}: viewpoint {viewpoint!r} must map to a list of {N_SECTORS} sector entries")
         return entry
 
@@ -268,6 +278,17 @@ class Mp3dTextWorld(World):
                 )
             )
         return tuple(out)
+
+    def viewpoint_summary(self, scan: str, viewpoint: str) -> str | None:
+        """NavGPT's one-sentence summary of ``viewpoint`` (``observations_summarized``), or None if absent."""
+        entry = self._navgpt_scan(SUMMARY_PART, scan).get(viewpoint)
+        if entry is None:
+            self._note_missing(SUMMARY_PART, scan, viewpoint)
+            return None
+        if not isinstance(entry, str):
+            f = self._navgpt_file(SUMMARY_PART, scan)
+            raise DataError(f"{f}: viewpoint {viewpoint!r} must map to one sentence (a string); expected {SUMMARY_SHAPE}")
+        return entry
 
     def view_boxes(self, scan: str, viewpoint: str) -> tuple[ViewBox, ...]:
         """REVERIE objects visible from ``viewpoint``, each reduced to its most central view; cached."""
@@ -347,5 +368,6 @@ class Mp3dTextEnv(GraphEnv):
             obs,
             sectors=w.sectors(obs.scan, obs.viewpoint),
             objects=w.objects(obs.scan, obs.viewpoint, obs.heading),
+            summary=w.viewpoint_summary(obs.scan, obs.viewpoint),
             panorama_size=(w.pano_width, w.pano_width // 2),
         )

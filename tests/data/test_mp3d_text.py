@@ -50,6 +50,10 @@ def test_observations_match_navgpt_files(world, episodes, data_root):
         summaries = json.loads((data_root / "navgpt" / "observations_list_summarized" / f"{ep.scan}.json").read_text())
         assert [s.caption for s in obs.sectors] == captions[obs.viewpoint]
         assert [s.summary for s in obs.sectors] == summaries[obs.viewpoint]
+        whole = json.loads(
+            (data_root / "navgpt" / "observations_summarized" / f"{ep.scan}_summarized.json").read_text()
+        )
+        assert obs.summary == whole[obs.viewpoint] and obs.summary
         assert [s.heading_start for s in obs.sectors] == pytest.approx(
             [math.radians((45 * i - 22.5) % 360) for i in range(8)]
         )

@@ -68,6 +68,7 @@ def root(tmp_path):
     )
     put("navgpt/observations_list/toy.json", {"a": captions("a"), "b": captions("b")})
     put("navgpt/observations_list_summarized/toy.json", {"a": [f"summary a{i}" for i in range(8)]})
+    put("navgpt/observations_summarized/toy_summarized.json", {"a": "hallway with a lamp and a chair."})
     sectors = [{} for _ in range(8)]
     sectors[2] = {"floor lamp _1": {"heading": 93.0, "distance": 1.5}}  # 3° from the REVERIE lamp
     sectors[0] = {"chair": {"heading": 70.0, "distance": 2.5}}  # same name, but 50° away: no match
@@ -167,8 +168,14 @@ def test_missing_parts_give_empty_content_and_are_counted(root):
     assert obs.sectors[0].caption.startswith("down: b") and obs.sectors[0].summary is None
     obs = env.step("c")  # nothing at all
     assert obs.heading == pytest.approx(math.pi / 2)
-    assert [s.caption for s in obs.sectors] == [""] * 8 and obs.objects == ()
-    assert world.missing == {"observations_list_summarized": 2, "bbox": 2, "observations_list": 1, "objects_list": 1}
+    assert [s.caption for s in obs.sectors] == [""] * 8 and obs.objects == () and obs.summary is None
+    assert world.missing == {
+        "observations_list_summarized": 2,
+        "observations_summarized": 2,
+        "bbox": 2,
+        "observations_list": 1,
+        "objects_list": 1,
+    }
     assert ("bbox", "toy", "c") in world.missing_viewpoints
 
 
@@ -206,3 +213,16 @@ def test_malformed_navgpt_file_names_the_file(root):
     world = Mp3dTextWorld.from_root(root)
     with pytest.raises(DataError, match=r"toy.json: viewpoint 'a' must map to a list of 8"):
         world.env().reset(task())
+
+
+def test_viewpoint_summary_is_navgpts_fourth_file(root):
+    world = Mp3dTextWorld.from_root(root)
+    obs = world.env().reset(task())
+    assert obs.summary == "hallway with a lamp and a chair." and not world.missing
+    f = root / "navgpt" / "observations_summarized" / "toy_summarized.json"
+    f.write_text(json.dumps({"a": ["not", "a", "sentence"]}))
+    with pytest.raises(DataError, match=r"toy_summarized.json: viewpoint 'a' must map to one sentence"):
+        Mp3dTextWorld.from_root(root).env().reset(task())
+    f.write_text("[1, 2]")
+    with pytest.raises(DataError, match=r"toy_summarized.json: expected an object \{viewpoint: one sentence\}"):
+        Mp3dTextWorld.from_root(root).env().reset(task())
