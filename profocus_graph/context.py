@@ -28,6 +28,7 @@ ROLE_KEYS = (
     "perceiver",
     "describe",
     "decider",
+    "all_candidates_decider",
     "navgpt_decider",
     "mapgpt_decider",
 )
@@ -55,7 +56,8 @@ class Context:
     view_size: tuple[int, int] = (512, 512)
     perception: Literal["proactive", "passive", "none"] = "proactive"
     """``proactive``: the query loop (ProFocus); ``passive``: one full-panorama description (w/o PP);
-    ``none``: no perception beyond the scan (NavGPT/MapGPT-style baselines)."""
+    ``none``: no perception beyond the observation (the NavGPT/MapGPT-style baselines, which bring
+    their own; with ProFocus reasoning, V_sem is then judged from C_t alone)."""
     max_queries: int = 3
     """Cap on visual queries per step; hitting it counts as sufficient and is recorded."""
     sufficiency_mode: Literal["two-call", "merged"] = "two-call"
@@ -63,8 +65,12 @@ class Context:
     declares sufficiency or asks the next query (halves sequential round trips)."""
     max_crop_pixels: int = 512 * 512
     """Largest focus crop sent to the perceiver (downscaled to fit)."""
-    passive_max_pixels: int = 1024 * 256
-    """Largest full panorama sent for the passive (w/o PP) description."""
+    passive_max_pixels: int | None = None
+    """Largest full panorama sent for the passive (w/o PP) description; None: the panorama as it is,
+    i.e. at the resolution the focus crops are cut at (the paper's token-heavy option)."""
+    passive_tiles: int = 4
+    """The passive panorama is sent as this many side-by-side tiles (90° each by default), each as tall
+    as the panorama, so a model's longest-side limit does not shrink it below the crops' resolution."""
     depth_source: Literal["auto", "environment", "model", "none"] = "auto"
     """Where object distances ``d_i`` come from (:mod:`profocus_graph.perception.depth`): ``auto`` — the
     environment's depth where it has one (bundled world, MatterSim, a views folder's depth files), else
@@ -77,9 +83,10 @@ class Context:
 
     # --- search (§3.3)
     reasoning: Literal["bd-mcts", "all-candidates", "navgpt", "mapgpt"] = "bd-mcts"
-    """``bd-mcts``: decide over the top-k (ProFocus); ``all-candidates``: over every historical
-    candidate (w/o BD-MCTS); ``navgpt``: adjacent candidates, full history; ``mapgpt``: every node
-    seen as a topological map, with all views."""
+    """``bd-mcts``: decide over the top-k (ProFocus); ``all-candidates``: over every discovered,
+    unvisited waypoint, in label order, with the same memory (w/o BD-MCTS); ``navgpt``: NavGPT's
+    per-direction observation and history, one call a step; ``mapgpt``: MapGPT's numbered places,
+    one view per place, topological map and plan. The baselines need ``perception="none"``."""
     top_k: int = 4
     distance_penalty: float = 0.2
     """λ of eq. 12 (the distance penalty of the top-k score); 0.2 measured best with the offline roles
@@ -99,10 +106,30 @@ class Context:
     # --- decision and episode
     max_steps: int = 15
     """Step cap: the episode ends after this many moves."""
+    stop_after: int = 0
+    """First step at which stopping is an option (MapGPT offers stop from step 3); an earlier stop
+    gets one repair turn, then the first option is taken and recorded."""
+
+    # --- memory bank (eq. 8) and trajectory caption (f_rec)
     memory_chars: int = 1200
     """Budget of memory-bank text retrieved per decision candidate."""
+    memory_objects: int = 6
+    """Objects of C_t kept in S_t: those the instruction or a query mentions first, then the nearest."""
+    memory_answer_chars: int = 300
+    """Longest answer quoted from a retrieved context (the current step's answers are given whole)."""
+    caption_objects: int = 3
+    """Objects named per step in the trajectory caption τ (the first of S_t's)."""
+    caption_answer_chars: int = 120
+    """Longest answer quoted per step in the trajectory caption τ."""
     history_objects: int = 8
     """Objects kept per step in the structured trajectory history."""
+
+    # --- the baselines
+    navgpt_history_chars: int = 7000
+    """NavGPT keeps the last 7000 characters of its scratchpad; here whole past steps are dropped,
+    oldest first, until history and current observation fit."""
+    navgpt_object_range: float = 3.0
+    """NavGPT lists the objects within this many metres per direction."""
 
     def has_role(self, key: str) -> bool:
         return self.roles is not None and key in self.roles
@@ -138,7 +165,16 @@ class Context:
             "default_value": 0.0 <= self.default_value <= 1.0,
             "max_steps": self.max_steps >= 1,
             "memory_chars": self.memory_chars >= 0,
+            "memory_objects": self.memory_objects >= 0,
+            "memory_answer_chars": self.memory_answer_chars >= 1,
+            "caption_objects": self.caption_objects >= 0,
+            "caption_answer_chars": self.caption_answer_chars >= 1,
             "max_crop_pixels": self.max_crop_pixels >= 64 * 64,
+            "passive_max_pixels": self.passive_max_pixels is None or self.passive_max_pixels >= 64 * 64,
+            "passive_tiles": self.passive_tiles >= 1,
+            "stop_after": self.stop_after >= 0,
+            "navgpt_history_chars": self.navgpt_history_chars >= 0,
+            "navgpt_object_range": self.navgpt_object_range >= 0,
         }
         for name, ok in checks.items():
             if not ok:
@@ -152,6 +188,11 @@ class Context:
         ):
             if getattr(self, name) not in allowed:
                 raise ConfigError(f"Context.{name} must be one of {allowed}, got {getattr(self, name)!r}")
+        if self.reasoning in ("navgpt", "mapgpt") and self.perception != "none":
+            raise ConfigError(
+                f"Context.reasoning={self.reasoning!r} brings the baseline's own observation and runs no "
+                f"ProFocus perception: set perception='none' (got {self.perception!r})"
+            )
         return self
 
     def _validate_depth(self) -> None:
@@ -195,7 +236,9 @@ ABLATIONS: dict[str, dict[str, Any]] = {
     "profocus": {},
     "profocus-no-bdmcts": {"reasoning": "all-candidates"},
     "profocus-no-pp": {"perception": "passive"},
-    "navgpt": {"perception": "none", "reasoning": "navgpt"},
-    "mapgpt": {"perception": "none", "reasoning": "mapgpt"},
+    "navgpt": {"perception": "none", "reasoning": "navgpt", "max_steps": 10},
+    "mapgpt": {"perception": "none", "reasoning": "mapgpt", "stop_after": 3},
 }
-"""Each agent name of the paper's comparisons as changes to the default :class:`Context`."""
+"""Each agent name of the paper's comparisons as changes to the default :class:`Context`: an ablation
+changes one thing; a baseline also keeps its original's episode budget (NavGPT: 10 decisions; MapGPT:
+15, the default, with stop offered from step 3)."""

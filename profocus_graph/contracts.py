@@ -16,6 +16,8 @@ orchestrator   sufficiency (eq. 6)         :class:`OrchestratorInput`    :class:
 orchestrator   semantic values (eq. 7)     :class:`ValueInput`           :class:`SemanticValues`
 perceiver      focused answer (eq. 5)      :class:`PerceiveInput`        :class:`Perception`
 decider        focused decision (eq. 13)   :class:`DecideInput`          :class:`Decision`
+decider        NavGPT-style decision       :class:`NavGPTInput`          :class:`Decision`
+decider        MapGPT-style decision       :class:`MapGPTInput`          :class:`PlannedDecision`
 =============  ==========================  ============================  =====================
 
 Angles shown to and read from models are degrees relative to the agent's heading, negative to the
@@ -53,7 +55,10 @@ __all__ = [
     "Perception",
     "DecisionCandidate",
     "DecideInput",
+    "NavGPTInput",
+    "MapGPTInput",
     "Decision",
+    "PlannedDecision",
     "clean_waypoint_name",
     "resolve_waypoint",
 ]
@@ -264,6 +269,10 @@ class PerceiveInput(BaseModel):
     annotations: tuple[ViewObject, ...] = ()
     """What the environment knows is inside the region (boxes in crop pixels)."""
     captions: tuple[str, ...] = ()
+    tiles: tuple[ViewImage, ...] = ()
+    """The same region as several images at full resolution, left to right (w/o PP: the whole
+    panorama in 90° tiles, so no part is sent coarser than a focus crop); when given, these are the
+    images a model is sent instead of ``crop``."""
 
 
 class Perception(_Frozen):
@@ -312,10 +321,50 @@ class DecideInput(_Frozen):
     """Feedback for a repair turn (e.g. the previous reply named a waypoint that is not a candidate)."""
 
 
+class NavGPTInput(DecideInput):
+    """The NavGPT-style decision (Zhou et al. 2024): ``current_context`` is the current viewpoint's
+    per-direction observation; the candidates are the adjacent viewpoints it lists."""
+
+    history: str = ""
+    """The earlier steps: the start, then each step's reasoning, action and the scene it reached."""
+    jump_targets: tuple[tuple[str, str], ...] = ()
+    """``(label, waypoint)`` of the other viewpoints the agent has observed: NavGPT may name one of
+    them too, and the agent walks there along known edges."""
+
+
+class MapGPTInput(DecideInput):
+    """The MapGPT-style decision (Chen et al. 2024): the candidates are the adjacent places, labelled by
+    place number; ``views`` are the images of every observed place, in place order."""
+
+    history: str = ""
+    """The options chosen so far: ``step 0: turn left to Place 3 (Image 3), …``."""
+    places: str = ""
+    """The visited places in order, repeats included: ``Place 0 2 5 2``."""
+    map: str = ""
+    """One line per visited place: the places it connects to."""
+    supplementary: str = ""
+    """Places seen but neither visited nor an option now."""
+    previous_plan: str = ""
+    """The plan the model wrote at the previous step."""
+    options: str = ""
+    """What can be done now, one option a line (``stop`` only from step 3 on)."""
+    images: str = ""
+    """One line per observed place's image, in the order the images are attached (or, in text
+    worlds, the text that stands in for the image)."""
+    stop_allowed: bool = True
+
+
 class Decision(_Frozen):
     action: Literal["move", "stop"]
     waypoint: str | None = Field(default=None, description="the chosen candidate's label or id when action is move")
     reason: str = ""
+
+
+class PlannedDecision(Decision):
+    """A decision with the multi-step plan the model writes for itself (MapGPT's "New Planning"),
+    read back at the next step."""
+
+    plan: str = Field(default="", description="the updated multi-step plan, read back at the next step")
 
 
 # --------------------------------------------------------------------------- records

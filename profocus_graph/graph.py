@@ -3,12 +3,16 @@
 ::
 
     START → observe → scan ─(Send ×K)→ scan_view → semantic_map → orchestrate ⇄ perceive
-            orchestrate(sufficient) → value → bd_mcts → decide → act → observe … → END
+            orchestrate(sufficient) → value → bd_mcts → remember → decide → act → observe … → END
+    observe → directions → remember   (NavGPT-style)      observe → places → remember   (MapGPT-style)
 
-``semantic_map`` branches by ``Context.perception``: ``proactive`` (ProFocus) into the query loop,
-``passive`` (w/o PP) into one full-panorama ``describe``, ``none`` (NavGPT/MapGPT-style) straight to
-``decide``. The environment, the roles and the settings come through ``Runtime[Context]``; the
-memory bank is the graph's store. Each node lives in the module of its name under ``nodes/``.
+``observe`` routes by ``Context.reasoning``: the baselines bring their own observation (``directions``:
+NavGPT's per-direction text; ``places``: MapGPT's numbered places and their views), everything else
+scans. ``semantic_map`` branches by ``Context.perception``: ``proactive`` (ProFocus) into the query
+loop, ``passive`` (w/o PP) into one full-panorama ``describe``, ``none`` straight to ``value``. Every
+path writes S_t to the memory bank in ``remember`` before the decision. The environment, the roles
+and the settings come through ``Runtime[Context]``; the memory bank is the graph's store. Each node
+lives in the module of its name under ``nodes/``.
 """
 
 from __future__ import annotations
@@ -24,9 +28,12 @@ from profocus_graph.nodes.act import act
 from profocus_graph.nodes.bd_mcts import bd_mcts
 from profocus_graph.nodes.decide import decide
 from profocus_graph.nodes.describe import describe
+from profocus_graph.nodes.directions import directions
 from profocus_graph.nodes.observe import observe
 from profocus_graph.nodes.orchestrate import orchestrate
 from profocus_graph.nodes.perceive import perceive
+from profocus_graph.nodes.places import places
+from profocus_graph.nodes.remember import remember
 from profocus_graph.nodes.scan import fan_out_views, scan
 from profocus_graph.nodes.scan_view import scan_view
 from profocus_graph.nodes.semantic_map import semantic_map
@@ -45,18 +52,26 @@ NODES = (
     "describe",
     "value",
     "bd_mcts",
+    "directions",
+    "places",
+    "remember",
     "decide",
     "act",
 )
 
 
-def after_observe(state: ProFocusState) -> Literal["scan", "__end__"]:
-    return END if state.get("done") else "scan"
+def after_observe(
+    state: ProFocusState, runtime: Runtime[Context]
+) -> Literal["scan", "directions", "places", "__end__"]:
+    """The baselines' own observation (NavGPT: directions; MapGPT: places), else the ProFocus scan."""
+    if state.get("done"):
+        return END
+    return {"navgpt": "directions", "mapgpt": "places"}.get(runtime.context.reasoning, "scan")
 
 
-def after_semantic_map(state: ProFocusState, runtime: Runtime[Context]) -> Literal["orchestrate", "describe", "decide"]:
-    """Proactive perception (the query loop), passive (w/o PP), or none (the baselines)."""
-    return {"proactive": "orchestrate", "passive": "describe"}.get(runtime.context.perception, "decide")
+def after_semantic_map(state: ProFocusState, runtime: Runtime[Context]) -> Literal["orchestrate", "describe", "value"]:
+    """Proactive perception (the query loop), passive (w/o PP), or none (V_sem from C_t alone)."""
+    return {"proactive": "orchestrate", "passive": "describe"}.get(runtime.context.perception, "value")
 
 
 def after_orchestrate(state: ProFocusState) -> Literal["perceive", "value"]:
@@ -87,6 +102,9 @@ def add_profocus(b: StateGraph, *, after: str = START) -> StateGraph:
     b.add_node("describe", describe)
     b.add_node("value", value)
     b.add_node("bd_mcts", bd_mcts)
+    b.add_node("directions", directions)
+    b.add_node("places", places)
+    b.add_node("remember", remember)
     b.add_node("decide", decide)
     b.add_node("act", act)
 
@@ -99,7 +117,10 @@ def add_profocus(b: StateGraph, *, after: str = START) -> StateGraph:
     b.add_edge("perceive", "orchestrate")
     b.add_edge("describe", "value")
     b.add_edge("value", "bd_mcts")
-    b.add_edge("bd_mcts", "decide")
+    b.add_edge("bd_mcts", "remember")
+    b.add_edge("directions", "remember")
+    b.add_edge("places", "remember")
+    b.add_edge("remember", "decide")
     b.add_edge("decide", "act")
     b.add_conditional_edges("act", after_act)
     return b

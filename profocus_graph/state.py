@@ -107,6 +107,10 @@ class ProFocusState(InputState, OutputState, total=False):
     """Why the perception loop ended: ``sufficient``, ``no-query``, ``cap``."""
     values: dict[str, float]
     """V_sem of this step's new waypoints (eq. 7)."""
+    directions: list[str]
+    """NavGPT-style: the 8 per-direction descriptions of this step, sector i centred on absolute 45·i."""
+    viewpoint_summary: str | None
+    """NavGPT-style: one sentence about the whole viewpoint, where the world has one."""
 
     # --- search
     tree: dict[str, Any] | None
@@ -114,10 +118,24 @@ class ProFocusState(InputState, OutputState, total=False):
     top_k: list[dict[str, Any]]
     search_log: dict[str, Any]
 
-    # --- history and decision
+    # --- MapGPT-style places
+    places: Annotated[dict[str, dict[str, Any]], merge_dict]
+    """Viewpoint → ``{place, source, heading, elevation, text, image}``: its place number (0 = the
+    start, then in order of first sight) and the view that stands for it, taken from the viewpoint
+    where it was last a candidate (``image``: the store key of its pixels; ``text``: a text world's
+    stand-in)."""
+
+    # --- memory, history and decision
+    memory: dict[str, Any]
+    """What this step stored in the memory bank M (its key and how much of C_t and {a_i})."""
     history: list[dict[str, Any]]
     """:class:`StepSummary` dumps of the steps taken so far."""
     trajectory_caption: str
     """τ_t = f_rec(path, M)."""
     decision: dict[str, Any] | None
     """This step's :class:`Decision` dump (with the resolved ``target`` viewpoint)."""
+    arrival: dict[str, Any] | None
+    """How the agent reached the current waypoint: the previous decision (its reasoning, action,
+    option text) and the headings before and after the move (degrees); None at the start."""
+    plan: str
+    """MapGPT-style: the multi-step plan the decider wrote last (read back as its previous plan)."""

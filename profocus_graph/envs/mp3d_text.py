@@ -287,7 +287,9 @@ class Mp3dTextWorld(World):
             return None
         if not isinstance(entry, str):
             f = self._navgpt_file(SUMMARY_PART, scan)
-            raise DataError(f"{f}: viewpoint {viewpoint!r} must map to one sentence (a string); expected {SUMMARY_SHAPE}")
+            raise DataError(
+                f"{f}: viewpoint {viewpoint!r} must map to one sentence (a string); expected {SUMMARY_SHAPE}"
+            )
         return entry
 
     def view_boxes(self, scan: str, viewpoint: str) -> tuple[ViewBox, ...]:

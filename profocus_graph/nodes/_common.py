@@ -27,6 +27,7 @@ __all__ = [
     "history_of",
     "objects_of",
     "answers_of",
+    "label_order",
 ]
 
 Out = TypeVar("Out", bound=BaseModel)
@@ -96,6 +97,12 @@ def record_item(record: CallRecord, *, step: int, tag: str) -> dict[str, Any]:
 
 def fallback_item(*, step: int, role: str, call: str, reason: str, tag: str = "0") -> dict[str, Any]:
     return {"id": f"{step}:{role}:{call}:{tag}", "step": step, "role": role, "call": call, "reason": reason}
+
+
+def label_order(label: str) -> tuple[int, int, str]:
+    """Sort key of waypoint labels in numeric order: ``W2`` before ``W10``; other names after, by text."""
+    digits = label[1:] if label[:1].isalpha() else ""
+    return (0, int(digits), label) if digits.isdigit() else (1, 0, label)
 
 
 def candidates_of(state: Mapping[str, Any]) -> list[CandidateInfo]:

@@ -1,4 +1,5 @@
-"""act: move to the decided waypoint along the shortest known path, and write the step's history."""
+"""act: move to the decided waypoint along the shortest known path, write the step's history, and
+reconstruct the trajectory caption τ_{t+1} = f_rec({v_0 … v_{t+1}}, M) from the memory bank (§3.3)."""
 
 from __future__ import annotations
 
@@ -10,7 +11,7 @@ from langgraph.runtime import Runtime
 from profocus_graph.context import Context
 from profocus_graph.contracts import StepSummary, ViewObject
 from profocus_graph.hooks import notify
-from profocus_graph.memory import trajectory_caption
+from profocus_graph.memory import MemoryBank, trajectory_caption
 from profocus_graph.nodes._common import perception_of
 from profocus_graph.search import KnownGraph
 from profocus_graph.state import ProFocusState
@@ -27,6 +28,8 @@ class ActUpdate(TypedDict, total=False):
     """:class:`StepSummary` dumps, this step's appended."""
     trajectory_caption: str
     """τ_{t+1} = f_rec(path, M)."""
+    arrival: dict[str, Any]
+    """The move just made: the decision that chose it and the headings before and after (degrees)."""
     done: bool
     stop_reason: str
     steps_log: list[dict[str, Any]]
@@ -57,6 +60,7 @@ def step_log(state: ProFocusState, decision: dict[str, Any]) -> dict[str, Any]:
             for q in state.get("query_history") or []
         ],
         "loop_end": state.get("loop_end"),
+        "memory": state.get("memory"),
         "top_k": [
             {
                 "label": labels.get(p["viewpoint"]),
@@ -110,12 +114,32 @@ async def act(state: ProFocusState, runtime: Runtime[Context]) -> ActUpdate:
     log["moved"] = [labels.get(v, v) for v in path[1:]]
     notify(ctx.observer, "step_end", instr_id=state["instr_id"], step=step, log=log, env=env)
     done = step + 1 >= ctx.max_steps
+    trajectory = [*(state.get("trajectory") or []), *path[1:]]
+    contexts = await MemoryBank(runtime.store, ctx.memory_namespace_key(state["instr_id"])).acontexts()
+    caption = trajectory_caption(
+        contexts, trajectory, labels, max_objects=ctx.caption_objects, answer_chars=ctx.caption_answer_chars
+    )
     return {
         "step": step + 1,
-        "trajectory": [*(state.get("trajectory") or []), *path[1:]],
+        "trajectory": trajectory,
         "history": history,
-        "trajectory_caption": trajectory_caption([StepSummary(**h) for h in history]),
+        "trajectory_caption": caption,
+        "arrival": _arrival(state, decision, env.trajectory[-1][1]),
         "done": done,
         "stop_reason": "step-cap" if done else "",
         "steps_log": [log],
+    }
+
+
+def _arrival(state: ProFocusState, decision: dict[str, Any], heading_after: float) -> dict[str, Any]:
+    labels = state.get("labels") or {}
+    target = decision["target"]
+    return {
+        "from": state["viewpoint"],
+        "to": target,
+        "thought": decision.get("reason") or "",
+        "action": f"move to {labels.get(target, target)}",
+        "option": decision.get("option"),
+        "heading_before": round(math.degrees(state["heading"]) % 360.0, 4),
+        "heading_after": round(math.degrees(heading_after) % 360.0, 4),
     }

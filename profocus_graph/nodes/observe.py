@@ -10,6 +10,7 @@ from langgraph.runtime import Runtime
 from profocus_graph.context import Context
 from profocus_graph.contracts import CandidateInfo
 from profocus_graph.hooks import notify
+from profocus_graph.memory import MemoryBank
 from profocus_graph.nodes._common import perception_of
 from profocus_graph.state import ProFocusState
 
@@ -31,14 +32,21 @@ class ObserveUpdate(TypedDict):
     pending_query: dict[str, Any] | None
     loop_end: str | None
     values: dict[str, float]
+    objects: list[dict[str, Any]]
+    semantic_map: list[str]
+    directions: list[str]
+    viewpoint_summary: str | None
     decision: dict[str, Any] | None
 
 
 async def observe(state: ProFocusState, runtime: Runtime[Context]) -> ObserveUpdate:
     """Reads the environment; writes the pose, this step's candidates (with stable labels), the
-    newly observed edges, and clears the step's perception fields."""
+    newly observed edges, and clears the step's perception fields. At an episode's first step the
+    memory bank of its id is emptied, so running an episode again never reads the last run's M."""
     ctx = runtime.context
     env = ctx.require_env()
+    if state.get("step") is None:
+        await MemoryBank(runtime.store, ctx.memory_namespace_key(state["instr_id"])).aclear()
     sp = perception_of(env)
     obs = sp.observation
     notify(
@@ -84,5 +92,9 @@ async def observe(state: ProFocusState, runtime: Runtime[Context]) -> ObserveUpd
         "pending_query": None,
         "loop_end": None,
         "values": {},
+        "objects": [],
+        "semantic_map": [],
+        "directions": [],
+        "viewpoint_summary": None,
         "decision": None,
     }

@@ -15,7 +15,6 @@ from langgraph.runtime import Runtime
 from profocus_graph.context import Context
 from profocus_graph.contracts import CandidateInfo, SemanticValues, ValueInput, resolve_waypoint
 from profocus_graph.hooks import notify
-from profocus_graph.memory import MemoryBank
 from profocus_graph.nodes._common import (
     answers_of,
     ask_role,
@@ -23,7 +22,6 @@ from profocus_graph.nodes._common import (
     fallback_item,
     history_of,
     objects_of,
-    perception_of,
 )
 from profocus_graph.search import sanitise_value
 from profocus_graph.state import ProFocusState
@@ -75,7 +73,7 @@ def _valid_values(
 
 
 async def value(state: ProFocusState, runtime: Runtime[Context]) -> ValueUpdate:
-    """Ask the orchestrator for V_sem of A_new with everything the loop gathered; store S_t (eq. 8)."""
+    """Ask the orchestrator for V_sem of A_new with everything the loop gathered (S_t is stored by ``remember``)."""
     ctx = runtime.context
     step = state["step"]
     new = new_waypoints(state)
@@ -99,17 +97,6 @@ async def value(state: ProFocusState, runtime: Runtime[Context]) -> ValueUpdate:
         )
         values, repaired = _valid_values(asked.output, new, step=step, default=ctx.default_value)
         calls, fallbacks = asked.calls, asked.fallbacks + repaired
-    sp = perception_of(ctx.require_env())
-    s_t = {
-        "step": step,
-        "label": (state.get("labels") or {}).get(state["viewpoint"], state["viewpoint"]),
-        "room": sp.observation.room,
-        "instruction": state["instruction"],
-        "trajectory_caption": state.get("trajectory_caption") or "",
-        "semantic_map": list(state.get("semantic_map") or []),
-        "answers": [a.model_dump(include={"query", "answer"}) for a in answers],
-    }
-    await MemoryBank(runtime.store, ctx.memory_namespace_key(state["instr_id"])).aput(state["viewpoint"], s_t)
     labels = dict(state.get("labels") or {})
     notify(ctx.observer, "values", instr_id=state["instr_id"], step=step, values=dict(values), labels=labels)
     return {"values": values, "calls": calls, "fallbacks": fallbacks}

@@ -23,16 +23,20 @@ perceiver          perceiver     perceiver/answer         PerceiveInput →     
 describe           perceiver     perceiver/describe       PerceiveInput (crop =   ``"(no description)"``
                                                           whole panorama)
 decider            decider       decider/decide           DecideInput → Decision  move to the best-scored
-navgpt_decider     decider       decider/navgpt           DecideInput → Decision  candidate (BD-MCTS), or
-mapgpt_decider     decider       decider/mapgpt           DecideInput with        stop when there is none;
-                                                          ``views`` → Decision    ``decider_fallback=`` overrides
+all_candidates_    decider       decider/all_candidates   DecideInput → Decision  candidate (BD-MCTS), else
+decider                                                                           the first; stop only when
+navgpt_decider     decider       decider/navgpt           NavGPTInput → Decision  there is none;
+mapgpt_decider     decider       decider/mapgpt           MapGPTInput (+ views)   ``decider_fallback=``
+                                                          → PlannedDecision       overrides
 =================  ============  =======================  ======================  ===========================
 
 The decider never falls back to a silent stop: its fallback moves to the best-scored candidate
 (the first on ties or without scores) and the record's ``fallback`` says why. A ``DecideInput.note``
 (the graph's repair feedback) is appended to the human message when the prompt does not declare
 it, so a repair request differs from the first (and cannot be answered from the cache). The MapGPT
-prompt's ``topological_map`` is the input's ``current_context`` (where the graph writes the map).
+call attaches ``MapGPTInput.views`` (one image per observed place, in place order) and returns the
+plan the model wrote (:class:`~profocus_graph.contracts.PlannedDecision`). A NavGPT reply may name a
+``NavGPTInput.jump_targets`` viewpoint as well as a candidate.
 Waypoint names in decider/value outputs are rewritten to the candidate's label when they resolve
 (:func:`~profocus_graph.contracts.resolve_waypoint`, the one rule); mapping labels to ids, clipping
 values and recording fallbacks is the graph's.
@@ -57,6 +61,7 @@ from __future__ import annotations
 import functools
 import typing
 from collections.abc import Callable, Iterable, Mapping, Sequence
+from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any, Literal
 
 import numpy as np
@@ -75,6 +80,7 @@ from profocus_graph.contracts import (
     OrchestratorInput,
     PerceiveInput,
     Perception,
+    PlannedDecision,
     QueryAnswer,
     ScanInput,
     ScanResult,
@@ -213,10 +219,17 @@ def _canonical(name: str | None, candidates: Sequence[Any]) -> tuple[str | None,
 
 
 # --------------------------------------------------------------------------- post-processing
+@dataclass(frozen=True)
+class _Named:
+    label: str
+    waypoint: str
+
+
 def _post_decision(inp: DecideInput, out: Decision, record: CallRecord, sent: Any, spec: ModelSpec) -> Decision:
     if out.action == "stop":
         return out
-    name, matched = _canonical(out.waypoint, inp.candidates)
+    named = [*inp.candidates, *(_Named(lab, wid) for lab, wid in getattr(inp, "jump_targets", ()))]
+    name, matched = _canonical(out.waypoint, named)
     if out.waypoint is None:
         record.notes.append("decision 'move' named no waypoint")
     elif not matched:
@@ -389,22 +402,13 @@ def _best_candidate(inp: DecideInput, reason: str) -> Decision:
 
 
 def _crop(inp: Any) -> Sequence[ViewImage]:
-    return (inp.crop,) if inp.crop is not None else ()
+    tiles = tuple(getattr(inp, "tiles", ()))
+    return tiles or ((inp.crop,) if inp.crop is not None else ())
 
 
-def _map_vars(inp: DecideInput) -> dict[str, str]:
-    out = format_variables(inp)
-    out["topological_map"] = str(getattr(inp, "topological_map", "") or inp.current_context)
-    out["views"] = (
-        "\n".join(
-            f"{i + 1}. heading {_num(v.heading_from)}..{_num(v.heading_to)} deg"
-            if v.heading_from is not None
-            else f"{i + 1}. (heading unknown)"
-            for i, v in enumerate(inp.views)
-        )
-        or "(no images)"
-    )
-    return out
+def _best_planned(inp: DecideInput, reason: str) -> PlannedDecision:
+    d = _best_candidate(inp, reason)
+    return PlannedDecision(action=d.action, waypoint=d.waypoint, reason=d.reason)
 
 
 # key: (role, call, prompt id, output type, model-spec role, variables, images, fallback, postprocess)
@@ -497,6 +501,17 @@ LLM_CALLS: dict[str, tuple] = {
         _best_candidate,
         _post_decision,
     ),
+    "all_candidates_decider": (
+        "decider",
+        "decide",
+        "decider/all_candidates",
+        Decision,
+        "decider",
+        format_variables,
+        lambda _: (),
+        _best_candidate,
+        _post_decision,
+    ),
     "navgpt_decider": (
         "decider",
         "navgpt",
@@ -512,11 +527,11 @@ LLM_CALLS: dict[str, tuple] = {
         "decider",
         "mapgpt",
         "decider/mapgpt",
-        Decision,
+        PlannedDecision,
         "perceiver",
-        _map_vars,
+        format_variables,
         lambda i: tuple(getattr(i, "views", ())),
-        _best_candidate,
+        _best_planned,
         _post_decision,
     ),
 }

@@ -9,6 +9,8 @@ from profocus_graph.contracts import (
     DecideInput,
     DecisionCandidate,
     FocusRegion,
+    MapGPTInput,
+    NavGPTInput,
     OrchestratorInput,
     PerceiveInput,
     QueryAnswer,
@@ -70,15 +72,34 @@ def inputs() -> dict[str, object]:
         "decider": DecideInput(
             instruction=orch.instruction, trajectory_caption="", current_context="sofa left", candidates=DCANDS
         ),
-        "navgpt_decider": DecideInput(
+        "all_candidates_decider": DecideInput(
             instruction=orch.instruction, trajectory_caption="", current_context="sofa left", candidates=DCANDS
         ),
-        "mapgpt_decider": DecideInput(
+        "navgpt_decider": NavGPTInput(
             instruction=orch.instruction,
             trajectory_caption="",
-            current_context="Topological map:\nW1 - W2 (3.0 m)",
+            current_context="Current viewpoint W0:\nFront, range (left 22.50 to right 22.50):\n'a sofa'",
             candidates=DCANDS,
+            history="Navigation has started; no action has been taken yet.",
+            jump_targets=(("W5", "vp_c5"),),
+        ),
+        "mapgpt_decider": MapGPTInput(
+            instruction=orch.instruction,
+            trajectory_caption="",
+            current_context="Place 0 connects to Places 1, 2.",
+            candidates=(
+                DecisionCandidate(waypoint="vp_a1", label="1", heading=-30.0, distance=2.1),
+                DecisionCandidate(waypoint="vp_b2", label="2", heading=95.0, distance=3.4),
+            ),
             views=(image(), image(colour=(0, 0, 255))),
+            history="Navigation has just begun; nothing has been done yet.",
+            places="Place 0",
+            map="Place 0 connects to Places 1, 2.",
+            supplementary="Nothing yet.",
+            previous_plan="Navigation has just begun; there is no plan yet.",
+            options="- stop\n- turn left to Place 1 (Image 1)\n- turn right to Place 2 (Image 2)",
+            images="Images of the places (attached after this text, in this order, or in words):\n"
+            "Image 1: attached image 1\nImage 2: attached image 2",
         ),
     }
 
@@ -92,6 +113,7 @@ REPLIES = {
     "perceiver": {"answer": "red"},
     "describe": {"answer": "a living room with a red sofa"},
     "decider": {"action": "move", "waypoint": "W1", "reason": "towards the door"},
+    "all_candidates_decider": {"action": "move", "waypoint": "W2", "reason": "r"},
     "navgpt_decider": {"action": "move", "waypoint": "W2", "reason": "r"},
-    "mapgpt_decider": {"action": "stop", "waypoint": None, "reason": "arrived"},
+    "mapgpt_decider": {"action": "stop", "waypoint": None, "reason": "arrived", "plan": "stop here"},
 }

@@ -49,6 +49,7 @@ class Script:
                 Decision(action="stop") if i.step >= 3 else Decision(action="move", waypoint=i.candidates[0].label)
             ),
         }
+        self.behaviour["all_candidates_decider"] = self.behaviour["decider"]
         self.behaviour["navgpt_decider"] = self.behaviour["decider"]
         self.behaviour["mapgpt_decider"] = self.behaviour["decider"]
         self.behaviour.update(overrides)

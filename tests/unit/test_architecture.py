@@ -98,6 +98,18 @@ BOUNDARIES = [
         ),
         "environments know nothing of agents",
     ),
+    (
+        "profocus_graph.baselines",
+        (
+            "langgraph",
+            "langchain_core",
+            "profocus_graph.roles",
+            "profocus_graph.models",
+            "profocus_graph.nodes",
+            "profocus_graph.envs",
+        ),
+        "the baselines' text builders are pure functions of plain values",
+    ),
     ("profocus_graph.contracts", ("profocus_graph",), "the role contracts are a leaf module"),
     ("profocus_graph.errors", ("profocus_graph",), "the error tree is a leaf module"),
     ("profocus_graph.angles", ("profocus_graph",), "angles are a leaf module"),
@@ -117,6 +129,7 @@ def test_import_boundaries(layer: str, forbidden: tuple[str, ...], why: str) -> 
 
 def test_nothing_below_the_graph_imports_the_cli_or_the_evaluation() -> None:
     below = (
+        "baselines",
         "nodes",
         "roles",
         "models",

@@ -178,11 +178,16 @@ def test_ablations_change_only_what_they_should():
     run_episode(nobd, Context(reasoning="all-candidates"))
     assert base.count("query") > 0 and nopp.count("query") == 0 and nopp.count("describe") == nopp.count("decider")
     assert nav.count("query") == nav.count("value") == 0 and nav.count("navgpt_decider") > 0
+    # the baselines bring their own observation: no ProFocus scanner call at all (the tiny world has text)
+    assert nav.count("scanner") == mapg.count("scanner") == 0 and nav.count("perceiver") == 0
     assert all(c.adjacent for i in nav.seen["navgpt_decider"] for c in i.candidates)
     assert mapg.count("mapgpt_decider") > 0 and mapg.count("decider") == 0
-    assert any(not c.adjacent for i in mapg.seen["mapgpt_decider"] for c in i.candidates)
-    # w/o BD-MCTS sees every frontier node; ProFocus at most k of them
-    assert max(len(i.candidates) for i in nobd.seen["decider"]) >= max(len(i.candidates) for i in base.seen["decider"])
+    # MapGPT's options are the adjacent places, named by place number
+    assert all(c.adjacent and c.label.isdigit() for i in mapg.seen["mapgpt_decider"] for c in i.candidates)
+    # w/o BD-MCTS has its own decider and sees every frontier node; ProFocus at most k of them
+    assert nobd.count("decider") == 0 and nobd.count("all_candidates_decider") > 0
+    most = max(len(i.candidates) for i in nobd.seen["all_candidates_decider"])
+    assert most >= max(len(i.candidates) for i in base.seen["decider"])
 
 
 def test_step_cap_ends_the_episode():

@@ -7,7 +7,15 @@ import json
 
 import pytest
 
-from profocus_graph.contracts import DecideInput, Decision, ScanResult, SemanticValues, VisualQuery, resolve_waypoint
+from profocus_graph.contracts import (
+    DecideInput,
+    Decision,
+    PlannedDecision,
+    ScanResult,
+    SemanticValues,
+    VisualQuery,
+    resolve_waypoint,
+)
 from profocus_graph.errors import ConfigError
 from profocus_graph.models import ResponseCache, load_models_config
 from profocus_graph.prompts import PromptLibrary
@@ -46,6 +54,7 @@ def test_llm_roles_returns_every_call_kind_the_graph_takes(lib):
         "perceiver",
         "describe",
         "decider",
+        "all_candidates_decider",
         "navgpt_decider",
         "mapgpt_decider",
     }
@@ -54,7 +63,7 @@ def test_llm_roles_returns_every_call_kind_the_graph_takes(lib):
 
 def test_offline_roles_without_a_model_are_left_out_for_the_offline_agents(lib):
     roles = roles_with(lib, {"decider": ScriptedChatModel()})
-    assert set(roles) == {"decider", "navgpt_decider"}  # mapgpt runs on the perceiver's (VLM) model
+    assert set(roles) == {"decider", "all_candidates_decider", "navgpt_decider"}  # mapgpt runs on the VLM
 
 
 @pytest.mark.parametrize("key", list(LLM_CALLS))
@@ -182,12 +191,20 @@ def test_scanner_boxes_return_to_view_pixels_after_downscaling(lib):
     assert "160 x 120 pixels" in chats["scanner"].requests[0][1].content[0]["text"]
 
 
-def test_mapgpt_lists_its_views_in_attachment_order(lib):
+def test_mapgpt_attaches_its_place_views_in_order_and_returns_its_plan(lib):
     chats = scripted(perceiver=[json.dumps(REPLIES["mapgpt_decider"])])
     out, rec = run(roles_with(lib, chats)["mapgpt_decider"].acall(inputs()["mapgpt_decider"]))
-    text = chats["perceiver"].requests[0][1].content[0]["text"]
-    assert "1. heading -45..45 deg" in text and "2. heading -45..45 deg" in text and "W1 - W2" in text
-    assert out.action == "stop" and rec.images == 2
+    blocks = chats["perceiver"].requests[0][1].content
+    text = blocks[0]["text"]
+    assert "Image 1: attached image 1\nImage 2: attached image 2" in text and "Place 0 connects to Places 1, 2." in text
+    assert [b["type"] for b in blocks] == ["text", "image", "image"]
+    assert isinstance(out, PlannedDecision) and out.action == "stop" and out.plan == "stop here" and rec.images == 2
+
+
+def test_navgpt_reply_may_name_an_explored_viewpoint_beyond_the_candidates(lib):
+    chats = scripted(decider=[json.dumps({"action": "move", "waypoint": "[W5]", "reason": "back"})])
+    out, rec = run(roles_with(lib, chats)["navgpt_decider"].acall(inputs()["navgpt_decider"]))
+    assert out.waypoint == "W5" and not rec.notes
 
 
 def test_override_prompt_with_fewer_variables_gets_only_those(tmp_path):

@@ -58,13 +58,25 @@ EXPECTED = {
         {"instruction", "trajectory_caption", "current_context", "candidates", "step", "max_steps"},
         "Decision",
     ),
-    "decider/navgpt": (
+    "decider/all_candidates": (
         {"instruction", "trajectory_caption", "current_context", "candidates", "step", "max_steps"},
         "Decision",
     ),
+    "decider/navgpt": ({"instruction", "history", "current_context", "step", "max_steps"}, "Decision"),
     "decider/mapgpt": (
-        {"instruction", "trajectory_caption", "topological_map", "views", "candidates", "step", "max_steps"},
-        "Decision",
+        {
+            "images",
+            "instruction",
+            "history",
+            "places",
+            "map",
+            "supplementary",
+            "previous_plan",
+            "options",
+            "step",
+            "max_steps",
+        },
+        "PlannedDecision",
     ),
 }
 
@@ -372,15 +384,17 @@ def test_update_lock_refuses_to_change_a_locked_hash(prompts_copy):
 
 
 def test_update_lock_adds_a_new_version(prompts_copy):
-    v1 = prompts_copy / "decider" / "decide.v1.jinja"
-    v2 = prompts_copy / "decider" / "decide.v2.jinja"
-    v2.write_text(
-        v1.read_text(encoding="utf-8").replace("version: 1", "version: 2") + "\nOne more line.\n", encoding="utf-8"
+    latest = max(PromptLibrary().versions("decider/decide"))
+    old = prompts_copy / "decider" / f"decide.v{latest}.jinja"
+    new = prompts_copy / "decider" / f"decide.v{latest + 1}.jinja"
+    new.write_text(
+        old.read_text(encoding="utf-8").replace(f"version: {latest}", f"version: {latest + 1}") + "\nOne more line.\n",
+        encoding="utf-8",
     )
-    assert "decider/decide@2 is not in prompts.lock.json" in " ".join(check_lock(prompts_copy))
+    assert f"decider/decide@{latest + 1} is not in prompts.lock.json" in " ".join(check_lock(prompts_copy))
     assert CliRunner().invoke(app, ["prompts", "lock", "--update", "--dir", str(prompts_copy)]).exit_code == 0
     lock = json.loads((prompts_copy / "prompts.lock.json").read_text(encoding="utf-8"))
-    assert lock["decider/decide@2"] == hashlib.sha256(v2.read_bytes()).hexdigest()[:12]
+    assert lock[f"decider/decide@{latest + 1}"] == hashlib.sha256(new.read_bytes()).hexdigest()[:12]
     assert check_lock(prompts_copy) == []
     assert CliRunner().invoke(app, ["prompts", "lock", "--check", "--dir", str(prompts_copy)]).exit_code == 0
 

@@ -14,6 +14,8 @@ key                 class                          call
 ``perceiver``       :class:`OfflinePerceiver`      eq. 5: colour from the crop's pixels
 ``describe``        :class:`OfflineDescriber`      w/o PP: passive panorama description
 ``decider``         :class:`OfflineDecider`        eq. 13 over the BD-MCTS top-k
+``all_candidates_   the same decider               w/o BD-MCTS: over every discovered waypoint
+decider``
 ``navgpt_decider``  ``OfflineDecider("navgpt")``   adjacent candidates, values of its own
 ``mapgpt_decider``  ``OfflineDecider("mapgpt")``   every node seen, semantic values
 ==================  ============================  ===============================================
@@ -50,6 +52,7 @@ ROLE_KEYS = (
     "perceiver",
     "describe",
     "decider",
+    "all_candidates_decider",
     "navgpt_decider",
     "mapgpt_decider",
 )
@@ -92,6 +95,7 @@ def offline_roles(
         "perceiver": OfflinePerceiver(),
         "describe": OfflineDescriber(max_pixels=describe_max_pixels),
         "decider": OfflineDecider(style="profocus", **dec),
+        "all_candidates_decider": OfflineDecider(style="profocus", **dec),
         "navgpt_decider": OfflineDecider(style="navgpt", **dec),
         "mapgpt_decider": OfflineDecider(style="mapgpt", **dec),
     }
