@@ -170,7 +170,8 @@ class Context:
             "caption_objects": self.caption_objects >= 0,
             "caption_answer_chars": self.caption_answer_chars >= 1,
             "max_crop_pixels": self.max_crop_pixels >= 64 * 64,
-            "passive_max_pixels": self.passive_max_pixels is None or self.passive_max_pixels >= 64 * 64,
+            "passive_max_pixels": self.passive_max_pixels is None
+            or (isinstance(self.passive_max_pixels, int) and self.passive_max_pixels >= 64 * 64),
             "passive_tiles": self.passive_tiles >= 1,
             "stop_after": self.stop_after >= 0,
             "navgpt_history_chars": self.navgpt_history_chars >= 0,

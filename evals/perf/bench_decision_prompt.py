@@ -49,11 +49,12 @@ async def run(
 ) -> tuple[dict[int, list[int]], dict[int, list[int]]]:
     sizes: dict[int, list[int]] = defaultdict(list)
     counts: dict[int, list[int]] = defaultdict(list)
+    key = "all_candidates_decider" if agent_name == "profocus-no-bdmcts" else "decider"
     renderer = llm_roles(
         load_models_config(preset="offline"), chat_models={"decider": ScriptedChatModel()}, cache=None
-    )["decider"]
+    )[key]
     roles = offline_roles()
-    roles["decider"] = PromptProbe(roles["decider"], renderer, sizes, counts)
+    roles[key] = PromptProbe(roles[key], renderer, sizes, counts)
     agent = make_graph_agent(agent_name, roles=roles)
     for ep in episodes:
         env = world.env()
