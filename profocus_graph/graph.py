@@ -12,7 +12,9 @@ scans. ``semantic_map`` branches by ``Context.perception``: ``proactive`` (ProFo
 loop, ``passive`` (w/o PP) into one full-panorama ``describe``, ``none`` straight to ``value``. Every
 path writes S_t to the memory bank in ``remember`` before the decision. The environment, the roles
 and the settings come through ``Runtime[Context]``; the memory bank is the graph's store. Each node
-lives in the module of its name under ``nodes/``.
+lives in the module of its name under ``nodes/``. (LangGraph's drawing, ``get_graph()``, shows an
+``observe → semantic_map`` edge that cannot be taken: it explores every conditional branch at once,
+and the deferred fan-in node then looks reachable from ``observe``.)
 """
 
 from __future__ import annotations
