@@ -17,7 +17,7 @@ from profocus_graph.envs.base import NavEnv
 from profocus_graph.errors import ConfigError
 from profocus_graph.search import DEFAULT_LEAF_WEIGHT, DEFAULT_VPATH_WEIGHTING, VPATH_WEIGHTINGS, VPathWeighting
 
-__all__ = ["Context", "ROLE_KEYS", "ABLATIONS", "RUNTIME_FIELDS"]
+__all__ = ["Context", "ROLE_KEYS", "ABLATIONS", "AGENT_DEFAULTS", "RUNTIME_FIELDS", "agent_context"]
 
 ROLE_KEYS = (
     "scanner",
@@ -237,9 +237,25 @@ ABLATIONS: dict[str, dict[str, Any]] = {
     "profocus": {},
     "profocus-no-bdmcts": {"reasoning": "all-candidates"},
     "profocus-no-pp": {"perception": "passive"},
-    "navgpt": {"perception": "none", "reasoning": "navgpt", "max_steps": 10},
-    "mapgpt": {"perception": "none", "reasoning": "mapgpt", "stop_after": 3},
+    "navgpt": {"perception": "none", "reasoning": "navgpt"},
+    "mapgpt": {"perception": "none", "reasoning": "mapgpt"},
 }
-"""Each agent name of the paper's comparisons as changes to the default :class:`Context`: an ablation
-changes one thing; a baseline also keeps its original's episode budget (NavGPT: 10 decisions; MapGPT:
-15, the default, with stop offered from step 3)."""
+"""Each agent name of the paper's comparisons as changes to the default :class:`Context`: what defines
+it (an ablation changes one thing)."""
+
+AGENT_DEFAULTS: dict[str, dict[str, Any]] = {
+    "navgpt": {"max_steps": 10},
+    "mapgpt": {"stop_after": 3},
+}
+"""Settings a baseline keeps from its original unless a run sets them: NavGPT's budget of 10 decisions
+(``max_iterations``), MapGPT's stop offered from step 3 (``stop_after``; its 15 steps are the default)."""
+
+
+def agent_context(name: str, base: Context | None = None, **settings: Any) -> Context:
+    """The :class:`Context` of agent ``name``: its defaults, then ``settings``, then what defines it."""
+    if name not in ABLATIONS:
+        raise ConfigError(f"unknown graph agent {name!r}; choose one of {', '.join(ABLATIONS)}")
+    clash = sorted(k for k, v in ABLATIONS[name].items() if k in settings and settings[k] != v)
+    if clash:
+        raise ConfigError(f"agent {name!r} runs with {clash[0]}={ABLATIONS[name][clash[0]]!r}; drop {clash[0]!r}")
+    return (base or Context()).with_(**{**AGENT_DEFAULTS.get(name, {}), **settings, **ABLATIONS[name]})

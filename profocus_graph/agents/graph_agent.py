@@ -10,7 +10,7 @@ from langgraph.store.base import BaseStore
 from langgraph.store.memory import InMemoryStore
 
 from profocus_graph.agents.base import Agent, AgentResult
-from profocus_graph.context import ABLATIONS, Context
+from profocus_graph.context import Context, agent_context
 from profocus_graph.contracts import CallRecord
 from profocus_graph.datasets.episode import Episode, Task
 from profocus_graph.envs.base import NavEnv
@@ -107,11 +107,8 @@ def make_graph_agent(
     """An agent of the paper's comparisons by name (``profocus``, ``profocus-no-bdmcts``,
     ``profocus-no-pp``, ``navgpt``, ``mapgpt``), with offline roles, the given role mapping, or the
     LLM roles of a models preset/config (``models="q3-q3vl"``)."""
-    if name not in ABLATIONS:
-        raise ConfigError(f"unknown graph agent {name!r}; choose one of {', '.join(ABLATIONS)}")
     settings.pop("seed", None)
-    base = context or Context()
-    ctx = base.with_(**ABLATIONS[name], **settings)
+    ctx = agent_context(name, context, **settings)
     if isinstance(roles, Mapping):
         role_map: Mapping[str, Runnable] | None = roles
     elif roles in ("offline", None):

@@ -28,11 +28,12 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from profocus_graph.contracts import (
-    FULL_PANORAMA,
     CandidateInfo,
     DecideInput,
     DecisionCandidate,
     FocusRegion,
+    MapGPTInput,
+    NavGPTInput,
     OrchestratorInput,
     QueryAnswer,
     ValueInput,
@@ -73,6 +74,10 @@ class PreflightReport:
 
 def used_keys(context: Any) -> list[str]:
     """The role keys a run with this :class:`~profocus_graph.context.Context` calls (graph order)."""
+    if context.reasoning == "navgpt":  # its own observation: captions only where the world has no text
+        return ["perceiver", "navgpt_decider"]
+    if context.reasoning == "mapgpt":
+        return ["mapgpt_decider"]
     keys = ["scanner"]
     if context.perception == "proactive":
         merged = context.sufficiency_mode == "merged" and context.has_role("query_or_sufficient")
@@ -80,16 +85,15 @@ def used_keys(context: Any) -> list[str]:
         keys += ["sufficiency"] if context.sufficiency_mode == "two-call" else []
     elif context.perception == "passive":
         keys.append("describe")
-    if context.perception != "none":
-        keys.append("value")
-    keys.append({"navgpt": "navgpt_decider", "mapgpt": "mapgpt_decider"}.get(context.reasoning, "decider"))
+    keys.append("value")
+    keys.append("all_candidates_decider" if context.reasoning == "all-candidates" else "decider")
     return keys
 
 
 def preflight_inputs(context: Any, env: Any, episode: Episode) -> dict[str, Any]:
     """The real input of every call kind at the episode's first observation (``env`` reset to it)."""
     from profocus_graph.nodes._common import perception_of
-    from profocus_graph.nodes.describe import DESCRIBE_QUERY
+    from profocus_graph.nodes.describe import passive_input
     from profocus_graph.perception import perceive_input
 
     sp = perception_of(env)
@@ -123,12 +127,20 @@ def preflight_inputs(context: Any, env: Any, episode: Episode) -> dict[str, Any]
             DecisionCandidate(waypoint=c.waypoint, label=c.label, heading=c.heading, distance=c.distance) for c in cands
         ),
         max_steps=context.max_steps,
-        views=tuple(v.image for v in views if v.image is not None) if context.reasoning == "mapgpt" else (),
     )
     value = ValueInput(
         instruction=episode.instruction, trajectory_caption="", semantic_map=(), answers=qa, new_waypoints=cands
     )
-    describe = perceive_input(obs, sp.panorama, FULL_PANORAMA, DESCRIBE_QUERY, max_pixels=context.passive_max_pixels)
+    describe = passive_input(sp, context)
+    base = {k: getattr(decide, k) for k in ("instruction", "trajectory_caption", "current_context", "candidates")}
+    navgpt = NavGPTInput(**base, max_steps=context.max_steps, history="(preflight)")
+    mapgpt = MapGPTInput(
+        **base,
+        max_steps=context.max_steps,
+        views=tuple(v.image for v in views if v.image is not None)[:1],
+        history="(preflight)",
+        options="(preflight)",
+    )
     return {
         "scanner": views[0],
         "query": orch,
@@ -138,8 +150,9 @@ def preflight_inputs(context: Any, env: Any, episode: Episode) -> dict[str, Any]
         "describe": describe,
         "value": value,
         "decider": decide,
-        "navgpt_decider": decide,
-        "mapgpt_decider": decide,
+        "all_candidates_decider": decide,
+        "navgpt_decider": navgpt,
+        "mapgpt_decider": mapgpt,
     }
 
 

@@ -14,13 +14,13 @@ import numpy as np
 from langgraph.runtime import Runtime
 
 from profocus_graph.context import Context
-from profocus_graph.contracts import FULL_PANORAMA, Perception, QueryAnswer, ViewImage, VisualQuery
+from profocus_graph.contracts import FULL_PANORAMA, PerceiveInput, Perception, QueryAnswer, ViewImage, VisualQuery
 from profocus_graph.hooks import notify
-from profocus_graph.nodes._common import ask_role, perception_of
+from profocus_graph.nodes._common import StepPerception, ask_role, perception_of
 from profocus_graph.perception import perceive_input
 from profocus_graph.state import ProFocusState
 
-__all__ = ["describe", "DescribeUpdate", "DESCRIBE_QUERY", "tiles"]
+__all__ = ["describe", "DescribeUpdate", "DESCRIBE_QUERY", "tiles", "passive_input"]
 
 DESCRIBE_QUERY = "Describe everything you see in this panorama."
 
@@ -49,16 +49,22 @@ def tiles(image: ViewImage, n: int) -> tuple[ViewImage, ...]:
     )
 
 
-async def describe(state: ProFocusState, runtime: Runtime[Context]) -> DescribeUpdate:
-    """Send the whole panorama, at the crops' resolution and in tiles, for one description."""
-    ctx = runtime.context
-    sp = perception_of(ctx.require_env())
-    step = state["step"]
+def passive_input(sp: StepPerception, ctx: Context) -> PerceiveInput:
+    """The describer's input: the whole panorama (within ``passive_max_pixels``), in tiles."""
     pano = sp.panorama
     budget = ctx.passive_max_pixels or (pano.shape[0] * pano.shape[1] if pano is not None else 1)
     inp = perceive_input(sp.observation, pano, FULL_PANORAMA, DESCRIBE_QUERY, max_pixels=budget)
     if inp.crop is not None and ctx.passive_tiles > 1:
         inp = inp.model_copy(update={"tiles": tiles(inp.crop, ctx.passive_tiles)})
+    return inp
+
+
+async def describe(state: ProFocusState, runtime: Runtime[Context]) -> DescribeUpdate:
+    """Send the whole panorama, at the crops' resolution and in tiles, for one description."""
+    ctx = runtime.context
+    sp = perception_of(ctx.require_env())
+    step = state["step"]
+    inp = passive_input(sp, ctx)
     asked = await ask_role(
         ctx, "describe", inp, output=Perception, role="perceiver", call="describe", step=step, tag="d"
     )

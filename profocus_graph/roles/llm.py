@@ -77,6 +77,8 @@ from profocus_graph.contracts import (
     Decision,
     DecisionCandidate,
     FocusRegion,
+    MapGPTInput,
+    NavGPTInput,
     OrchestratorInput,
     PerceiveInput,
     Perception,
@@ -555,8 +557,9 @@ INPUT_TYPES: dict[str, type[BaseModel]] = {
     "perceiver": PerceiveInput,
     "describe": PerceiveInput,
     "decider": DecideInput,
-    "navgpt_decider": DecideInput,
-    "mapgpt_decider": DecideInput,
+    "all_candidates_decider": DecideInput,
+    "navgpt_decider": NavGPTInput,
+    "mapgpt_decider": MapGPTInput,
 }
 """The contract input of each call kind (what :func:`check_variables` formats)."""
 
@@ -571,7 +574,9 @@ def sample_input(key: str, kind: WorldKind) -> BaseModel:
         OrchestratorInput: lambda: OrchestratorInput(**base, semantic_map=(), candidates=()),
         ValueInput: lambda: ValueInput(**base, semantic_map=(), answers=(), new_waypoints=()),
         PerceiveInput: lambda: PerceiveInput(query="", region=FULL_PANORAMA, crop=image),
-        DecideInput: lambda: DecideInput(
+        DecideInput: lambda: DecideInput(**base, current_context="", candidates=()),
+        NavGPTInput: lambda: NavGPTInput(**base, current_context="", candidates=()),
+        MapGPTInput: lambda: MapGPTInput(
             **base, current_context="", candidates=(), views=(pixel,) if kind == "image" else ()
         ),
     }

@@ -17,7 +17,7 @@ from typing import Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, create_model, model_validator
 
-from profocus_graph.context import ABLATIONS, RUNTIME_FIELDS, Context
+from profocus_graph.context import ABLATIONS, AGENT_DEFAULTS, RUNTIME_FIELDS, Context
 from profocus_graph.errors import ConfigError
 
 __all__ = [
@@ -144,7 +144,7 @@ def parse_context(raw: Any) -> tuple[BaseModel, Context]:
             f"drop {clash[0]!r} or choose another agent (agents: {', '.join(ABLATIONS)})"
         )
     try:
-        ctx = Context().with_(**{**fixed, **settings})
+        ctx = Context().with_(**{**AGENT_DEFAULTS.get(req.agent, {}), **fixed, **settings})
     except ConfigError as e:  # Context's own range checks name "Context.<field>"
         raise ConfigError(str(e).replace("Context.", "context.", 1)) from None
     return req, ctx

@@ -41,7 +41,9 @@ def test_the_issues_command_runs_every_episode_end_to_end(data_root, tmp_path, m
     calls = [c for r in recs for c in r["calls"] if c.get("prompt_ref")]
     assert calls and stats["chat_requests"] == len([c for c in calls if not c["cache_hit"]]) + 1  # + the preflight ping
     assert stats["images"] == 0 and all(c["images"] == 0 for r in recs for c in r["calls"])  # a text world
-    assert {c["model"] for r in recs for c in r["calls"] if c["role"] == "scanner"} == {"world-annotations"}
+    scanners = {c["model"] for r in recs for c in r["calls"] if c["role"] == "scanner"}
+    # the baselines read their own observation (NavGPT's captions, MapGPT's views): no scanner at all
+    assert scanners == (set() if agent in ("navgpt", "mapgpt") else {"world-annotations"})
 
 
 @pytest.mark.parametrize("suite", ["r2r-val-unseen.yaml", "reverie-val-unseen.yaml"])

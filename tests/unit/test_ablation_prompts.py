@@ -16,7 +16,7 @@ from langchain_core.messages import BaseMessage
 from langgraph.store.memory import InMemoryStore
 
 from profocus_graph.agents.graph_agent import initial_state
-from profocus_graph.context import ABLATIONS, Context
+from profocus_graph.context import Context, agent_context
 from profocus_graph.contracts import ViewImage
 from profocus_graph.envs.synthetic import SyntheticWorld
 from profocus_graph.graph import build_graph
@@ -39,7 +39,7 @@ KINDS = (
     ("query", "look at more closely"),
     ("sufficiency", "have been asking a perception agent"),
     ("value", "just discovered new waypoints"),
-    ("describe", "describe them once"),
+    ("describe", "from your description alone"),
     ("answer", "asks you one question"),
     ("decide", "decision agent"),
 )
@@ -77,7 +77,7 @@ def run(agent: str) -> Replies:
     ep = world.episodes()[0]
     env = world.env()
     env.reset(ep.task())
-    ctx = Context(env=env, roles=roles).with_(**ABLATIONS[agent])
+    ctx = agent_context(agent, Context(env=env, roles=roles))
     out = asyncio.run(
         build_graph()
         .compile(store=InMemoryStore())
@@ -146,7 +146,7 @@ def test_without_pp_the_panorama_goes_at_the_crops_resolution_in_tiles(tmp_path)
     ep = world.episodes("synthetic", "val")[0]
     env = world.env()
     env.reset(ep.task())
-    ctx = Context(env=env, roles=roles, max_steps=1).with_(**ABLATIONS["profocus-no-pp"])
+    ctx = agent_context("profocus-no-pp", Context(env=env, roles=roles), max_steps=1)
     out = asyncio.run(
         build_graph()
         .compile(store=InMemoryStore())

@@ -17,7 +17,7 @@ from langchain_core.messages import BaseMessage
 from langgraph.store.memory import InMemoryStore
 
 from profocus_graph.agents.graph_agent import initial_state
-from profocus_graph.context import ABLATIONS, Context
+from profocus_graph.context import Context, agent_context
 from profocus_graph.envs.synthetic import SyntheticWorld
 from profocus_graph.graph import build_graph
 from profocus_graph.models import load_models_config
@@ -61,7 +61,7 @@ def run(agent: str, replies: Replies, world: Any = None, **settings: Any) -> dic
     ep = world.episodes()[0] if isinstance(world, TinyWorld) else world.episodes("synthetic", "val")[0]
     env = world.env()
     env.reset(ep.task())
-    ctx = Context(env=env, roles=roles).with_(**{**ABLATIONS[agent], **settings})
+    ctx = agent_context(agent, Context(env=env, roles=roles), **settings)
     out = asyncio.run(
         build_graph()
         .compile(store=InMemoryStore())

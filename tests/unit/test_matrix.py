@@ -53,20 +53,26 @@ def _check_ran(cell, world: str, roles: str) -> None:
     assert cell.episodes == 1 and cell.errored == 0, [r["error"] for r in cell.records]
     (rec,) = cell.records
     assert len(rec["steps"]) >= 2  # at least two decisions, end to end
+    baseline = cell.agent in ("navgpt", "mapgpt")  # they bring their own observation: no scanner call
     if roles == "offline":
-        assert cell.model_calls == 0 and scanner_models(cell.records) == {"offline"}
+        assert cell.model_calls == 0 and scanner_models(cell.records) == (set() if baseline else {"offline"})
         return
     assert cell.model_calls > 0 and all(
         ref.split("/")[0] in ("scanner", "orchestrator", "perceiver", "decider") for ref in rec["prompt_refs"]
     )
-    decider = {"navgpt": "decider/navgpt", "mapgpt": "decider/mapgpt"}.get(cell.agent, "decider/decide")
+    decider = {
+        "navgpt": "decider/navgpt",
+        "mapgpt": "decider/mapgpt",
+        "profocus-no-bdmcts": "decider/all_candidates",
+    }.get(cell.agent, "decider/decide")
     assert any(ref.startswith(decider + "@") for ref in rec["prompt_refs"]), rec["prompt_refs"]
     perceiver = [ref for ref in rec["prompt_refs"] if ref.startswith("perceiver/")]
     if world in PIXELS:
-        assert scanner_models(cell.records) == {"openai:Qwen/Qwen2.5-VL-7B-Instruct"} and cell.images > 0
+        scanner = set() if baseline else {"openai:Qwen/Qwen2.5-VL-7B-Instruct"}
+        assert scanner_models(cell.records) == scanner and cell.images > 0
         assert all("_text@" not in ref for ref in perceiver)
     else:
-        assert scanner_models(cell.records) == {ANNOTATIONS_MODEL} and cell.images == 0
+        assert scanner_models(cell.records) == (set() if baseline else {ANNOTATIONS_MODEL}) and cell.images == 0
         assert all("_text@" in ref for ref in perceiver)
 
 

@@ -24,6 +24,7 @@ from langgraph.pregel.remote import RemoteGraph
 from langgraph_sdk import get_client
 from typing_extensions import TypedDict
 
+from profocus_graph.nodes.directions import CAPTION_QUERY
 from tests.conftest import DATA
 from tests.fakes.openai_server import FakeOpenAIServer
 from tests.unit.devserver import LANGGRAPH, REPO, DevServer, server_env
@@ -169,9 +170,11 @@ def test_a_custom_task_and_an_other_agent_run_from_json(server):
     start = make_world("synthetic").house("syn0h01").viewpoints[2]
     custom, navgpt = asyncio.run(go())
     assert custom["trajectory"][0] == start and custom["task"]["dataset"] == "custom"
-    # NavGPT-style: no perception beyond the scan, one decision a step (every agent's trajectory is
-    # compared with the in-process one in test_serve.py)
-    assert navgpt["steps_log"] and all(not s["queries"] and not s["top_k"] for s in navgpt["steps_log"])
+    # NavGPT-style: no search, and its only questions are the per-direction captions (its observation
+    # where the world has only pixels); every agent's trajectory is compared with the in-process one
+    # in test_serve.py
+    assert navgpt["steps_log"] and all(not s["top_k"] for s in navgpt["steps_log"])
+    assert {q["query"] for s in navgpt["steps_log"] for q in s["queries"]} == {CAPTION_QUERY}
 
 
 def test_bad_context_or_input_is_refused_before_any_node_naming_the_field(server):
