@@ -63,6 +63,12 @@ class Context:
     sufficiency_mode: Literal["two-call", "merged"] = "two-call"
     """``two-call``: eq. 4 and eq. 6 as separate calls (the paper); ``merged``: one call that either
     declares sufficiency or asks the next query (halves sequential round trips)."""
+    speculate: Literal["off", "query", "query+value"] = "off"
+    """Shorten the critical path without changing what any model sees: ``query`` asks the next query
+    (two-call mode) while the sufficiency check runs, and drops it if the evidence is sufficient;
+    ``query+value`` also asks the semantic values (eq. 7) alongside each check after the first query,
+    used when the loop ends there and dropped otherwise. Dropped calls are recorded with
+    ``discarded=True`` (their tokens are spent). Each model's prompts are the ones it would get anyway."""
     max_crop_pixels: int = 512 * 512
     """Largest focus crop sent to the perceiver (downscaled to fit)."""
     passive_max_pixels: int | None = None
@@ -186,6 +192,7 @@ class Context:
             ("reasoning", ("bd-mcts", "all-candidates", "navgpt", "mapgpt")),
             ("sufficiency_mode", ("two-call", "merged")),
             ("vpath_weighting", VPATH_WEIGHTINGS),
+            ("speculate", ("off", "query", "query+value")),
         ):
             if getattr(self, name) not in allowed:
                 raise ConfigError(f"Context.{name} must be one of {allowed}, got {getattr(self, name)!r}")

@@ -391,8 +391,13 @@ class CallRecord(BaseModel):
     pixels: int = 0
     """Pixels of those images, as sent (after downscaling)."""
     seconds: float = 0.0
+    started_at: float | None = None
+    """Wall-clock time (``time.time()``) the call started: with ``seconds``, when it was in flight, so calls
+    that overlap can be told from calls made one after another (the critical path)."""
     retries: int = 0
     repair_turns: int = 0
+    discarded: bool = False
+    """A speculative call whose answer the graph did not use (``Context.speculate``): its tokens were spent."""
     fallback: str | None = None
     """Why the output is a fallback rather than the model's own answer, or None."""
     notes: list[str] = Field(default_factory=list)

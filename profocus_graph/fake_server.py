@@ -23,6 +23,16 @@ are drawn per attempt, so a retried request can succeed:
 * ``api_key``: if given, a request with another key is answered 401 quoting the ``Authorization`` header
   it got, as some providers do (the case secret scrubbing must handle).
 
+**A provider's prompt cache, simulated** (:class:`PrefixCache`, on unless ``prefix_cache=False``): per model,
+a request's longest prefix in common with the requests of that model already answered is "cached", counted
+in blocks as the providers count it — ``cache_style="openai"`` (OpenAI, DashScope, and so vLLM-style
+servers): at least 1,024 tokens, then in steps of 128, reported as ``usage.prompt_tokens_details.cached_tokens``;
+``"deepseek"``: 64-token units, reported as ``usage.prompt_cache_hit_tokens`` / ``prompt_cache_miss_tokens``.
+Tokens are the server's approximation (4 characters a token, 85 an image); the prefix runs over the
+structured-output schema or tools (which providers place before the messages), then each message's role and
+content in order, an image standing for its 85 tokens; a request's prefix is stored when its reply is sent,
+so calls made at once do not hit each other's cache.
+
 ``GET /stats`` returns the counters (requests, images, replies by outcome, faults); ``GET /v1/models``
 lists the served models. Every chat request is logged (:attr:`FakeOpenAIServer.log`) with the hash of
 its messages and of the conversation it continues, which :func:`unusable_calls` uses to count the
@@ -47,7 +57,7 @@ from typing import Any
 
 from profocus_graph.fake_values import labels_in, malformed, random_value
 
-__all__ = ["FakeOpenAIServer", "Reply", "unusable_calls", "request_schema"]
+__all__ = ["FakeOpenAIServer", "Reply", "PrefixCache", "unusable_calls", "request_schema", "prompt_text"]
 
 _SCHEMA_MARK = "JSON schema"
 
@@ -159,6 +169,85 @@ def _continues(messages: list[dict[str, Any]]) -> str | None:
     return None
 
 
+# --------------------------------------------------------------------------- the prompt cache
+CHARS_PER_TOKEN = 4
+IMAGE_TOKENS = 85
+CACHE_STYLES = {"openai": (1024, 128), "deepseek": (64, 64)}
+"""``style → (fewest cached tokens, block of tokens)``: OpenAI caches prompts of 1,024 tokens or more, hits
+in steps of 128 (DashScope's implicit cache also starts at 1,024); DeepSeek stores 64-token units."""
+
+
+def prompt_text(body: Mapping[str, Any]) -> tuple[str, str]:
+    """``(seed, text)`` a request's prompt is cached as: ``seed`` hashes the schema or tools (a prefix
+    providers put before the messages, which a hit must match but which the server counts no tokens for);
+    ``text`` is every message's role and text in order, each image as a placeholder of its
+    :data:`IMAGE_TOKENS` tokens (so ``len(text) / 4`` follows the server's token count)."""
+    schema, tool = request_schema(body)
+    seed = _digest({"schema": schema, "tool": tool, "model": body.get("model")})
+    parts: list[str] = []
+    for m in body.get("messages") or []:
+        parts.append(f"<{m.get('role')}>")
+        content = m.get("content")
+        for p in [content] if isinstance(content, str) else content or []:
+            if isinstance(p, str):
+                parts.append(p)
+            elif isinstance(p, dict) and p.get("type") == "text":
+                parts.append(str(p.get("text", "")))
+            elif isinstance(p, dict) and p.get("type") in ("image_url", "image"):
+                ref = _digest(p)
+                parts.append((ref * (IMAGE_TOKENS * CHARS_PER_TOKEN // len(ref) + 1))[: IMAGE_TOKENS * CHARS_PER_TOKEN])
+    return seed, "".join(parts)
+
+
+class PrefixCache:
+    """Per model, the prompt prefixes already served, as chained hashes of fixed-size blocks (how
+    provider and vLLM prefix caches key them): :meth:`lookup` gives the cached tokens of a request,
+    :meth:`store` remembers its blocks once it is answered."""
+
+    def __init__(self, style: str = "openai", *, min_tokens: int | None = None, block_tokens: int | None = None):
+        if style not in CACHE_STYLES:
+            raise ValueError(f"cache_style must be one of {', '.join(CACHE_STYLES)}, got {style!r}")
+        low, block = CACHE_STYLES[style]
+        self.style = style
+        self.min_tokens = low if min_tokens is None else min_tokens
+        self.block_tokens = block if block_tokens is None else block_tokens
+        if self.block_tokens < 1 or self.min_tokens < 0:
+            raise ValueError("cache blocks need at least 1 token and a non-negative minimum")
+        self._seen: set[str] = set()
+        self._lock = threading.Lock()
+
+    def _chain(self, body: Mapping[str, Any]) -> list[str]:
+        seed, text = prompt_text(body)
+        size = self.block_tokens * CHARS_PER_TOKEN
+        out, h = [], seed
+        for i in range(len(text) // size):
+            h = hashlib.sha256(f"{h}|{text[i * size : (i + 1) * size]}".encode()).hexdigest()[:24]
+            out.append(h)
+        return out
+
+    def lookup(self, body: Mapping[str, Any], prompt_tokens: int) -> int:
+        """Tokens of ``body``'s prompt found cached (0 below the minimum), at most ``prompt_tokens``."""
+        hits = 0
+        with self._lock:
+            for h in self._chain(body):
+                if h not in self._seen:
+                    break
+                hits += 1
+        tokens = min(hits * self.block_tokens, prompt_tokens)
+        return tokens if tokens >= max(self.min_tokens, 1) else 0
+
+    def store(self, body: Mapping[str, Any]) -> None:
+        chain = self._chain(body)
+        with self._lock:
+            self._seen.update(chain)
+
+    def usage_fields(self, prompt_tokens: int, cached: int) -> dict[str, Any]:
+        """The usage fields this provider style reports cached tokens in."""
+        if self.style == "deepseek":
+            return {"prompt_cache_hit_tokens": cached, "prompt_cache_miss_tokens": prompt_tokens - cached}
+        return {"prompt_tokens_details": {"cached_tokens": cached}}
+
+
 # --------------------------------------------------------------------------- the server
 @dataclass
 class FakeOpenAIServer:
@@ -181,6 +270,11 @@ class FakeOpenAIServer:
     vary: bool = False
     """Identical requests get different replies, as from a sampling model (default: a reply depends on
     the seed and the request only)."""
+    prefix_cache: bool = True
+    """Simulate the provider's prompt cache (:class:`PrefixCache`): cached tokens in each reply's usage."""
+    cache_style: str = "openai"
+    """``openai`` (1,024 tokens, then steps of 128; ``prompt_tokens_details.cached_tokens``) or ``deepseek``
+    (64-token units; ``prompt_cache_hit_tokens``)."""
     host: str = "127.0.0.1"
     port: int = 0
     backlog: int = 128
@@ -204,6 +298,7 @@ class FakeOpenAIServer:
         self._thread: threading.Thread | None = None
         self._attempts: Counter[str] = Counter()
         self.counters: Counter[str] = Counter()
+        self.cache = PrefixCache(self.cache_style) if self.prefix_cache else None
 
     # ........................................................ lifecycle
     @property
@@ -291,6 +386,8 @@ class FakeOpenAIServer:
             "tool_replies": c.get("tool_replies", 0),
             "outcomes": dict(sorted(outcomes.items())),
             "faults": {k: outcomes.get(k, 0) for k in ("repairable", "unusable", "429", "500")},
+            "prompt_tokens": c.get("prompt_tokens", 0),
+            "cached_tokens": c.get("cached_tokens", 0),
         }
 
     # ........................................................ answering
@@ -338,6 +435,8 @@ class FakeOpenAIServer:
                 self.counters["tool_replies"] += 1
         if self.latency:
             time.sleep(self.latency)
+        if self.cache is not None and status == 200:
+            self.cache.store(body)  # a prefix is cached once its request is answered
         self._send(handler, status, payload)
 
     def _answer(self, body: dict[str, Any], headers: dict[str, str], n: int) -> tuple[int, Any, str]:
@@ -426,8 +525,15 @@ class FakeOpenAIServer:
                 msgs = body.get("messages", [])
                 images = sum(_images(m.get("content")) for m in msgs)
                 chars = sum(len(_text(m.get("content"))) for m in msgs)
-                u = {"prompt_tokens": max(1, chars // 4) + 85 * images, "completion_tokens": max(1, len(text) // 4)}
+                prompt = max(1, chars // CHARS_PER_TOKEN) + IMAGE_TOKENS * images
+                u = {"prompt_tokens": prompt, "completion_tokens": max(1, len(text) // CHARS_PER_TOKEN)}
+                if self.cache is not None:
+                    u.update(self.cache.usage_fields(prompt, self.cache.lookup(body, prompt)))
             u.setdefault("total_tokens", u.get("prompt_tokens", 0) + u.get("completion_tokens", 0))
+            cached = (u.get("prompt_tokens_details") or {}).get("cached_tokens", u.get("prompt_cache_hit_tokens", 0))
+            with self._lock:
+                self.counters["prompt_tokens"] += int(u.get("prompt_tokens") or 0)
+                self.counters["cached_tokens"] += int(cached or 0)
             out["usage"] = u
         return out
 

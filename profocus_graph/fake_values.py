@@ -53,13 +53,16 @@ WORDS = (
 )
 """Words strings are made of (indoor nouns and attributes, so a semantic map reads like one)."""
 
+_LISTED = re.compile(r"\b(W\d+) \(id ")
 _LABEL = re.compile(r"\bW\d+\b")
 Malformation = Literal["repairable", "unusable"]
 
 
 def labels_in(text: str) -> list[str]:
-    """The distinct ``W<n>`` waypoint labels of a prompt, in order of appearance."""
-    return list(dict.fromkeys(_LABEL.findall(text)))
+    """The distinct ``W<n>`` waypoint labels of a prompt, in order of appearance — those listed as choices
+    (``W3 (id …)``, how prompts list candidates) when there are any, so a decision names a real candidate."""
+    listed = list(dict.fromkeys(_LISTED.findall(text)))
+    return listed or list(dict.fromkeys(_LABEL.findall(text)))
 
 
 class _Draw:
@@ -93,7 +96,13 @@ class _Draw:
             return self.rng.choice(list(schema["enum"]))
         for key in ("anyOf", "oneOf"):
             if key in schema:
-                return self.value(self.rng.choice(list(schema[key])), name, depth + 1)
+                options = list(schema[key])
+                if name is not None and name in self.fixed:  # a fixed value picks the branch it fits
+                    fits = [
+                        o for o in options if _valid_const(self.ref(o["$ref"]) if "$ref" in o else o, self.fixed[name])
+                    ]
+                    options = fits or options
+                return self.value(self.rng.choice(options), name, depth + 1)
         if "allOf" in schema:
             merged: dict[str, Any] = {}
             for part in schema["allOf"]:

@@ -11,7 +11,7 @@ from __future__ import annotations
 import asyncio
 import json
 import time
-from typing import TYPE_CHECKING, Annotated
+from typing import TYPE_CHECKING, Annotated, Literal
 
 import typer
 import yaml
@@ -160,6 +160,13 @@ def fake_server(
     model: Annotated[list[str] | None, typer.Option(help="serve only these model names (others get 404)")] = None,
     api_key: Annotated[str | None, typer.Option(help="require this key (others get 401)")] = None,
     vary: Annotated[bool, typer.Option(help="identical requests get different replies (a sampling model)")] = False,
+    prefix_cache: Annotated[
+        bool, typer.Option(help="simulate the provider's prompt cache (cached tokens in each reply's usage)")
+    ] = True,
+    cache_style: Annotated[
+        Literal["openai", "deepseek"],
+        typer.Option(help="openai: ≥1,024 tokens in steps of 128 (cached_tokens); deepseek: 64-token units"),
+    ] = "openai",
 ) -> None:
     """A local OpenAI-compatible server answering every schema with random valid values (dry runs, tests)."""
     from profocus_graph.fake_server import FakeOpenAIServer
@@ -175,6 +182,8 @@ def fake_server(
             api_key=api_key,
             fixed=_fixed(fix),
             vary=vary,
+            prefix_cache=prefix_cache,
+            cache_style=cache_style,
             host=host,
             port=port,
         ).start()

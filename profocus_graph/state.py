@@ -111,6 +111,9 @@ class ProFocusState(InputState, OutputState, total=False):
     """NavGPT-style: the 8 per-direction descriptions of this step, sector i centred on absolute 45·i."""
     viewpoint_summary: str | None
     """NavGPT-style: one sentence about the whole viewpoint, where the world has one."""
+    value_answer: dict[str, Any] | None
+    """V_sem the orchestrator asked alongside the sufficiency check that ended the loop
+    (``Context.speculate="query+value"``): ``{step, answers, output, calls, fallbacks}``, for ``value`` to use."""
 
     # --- search
     tree: dict[str, Any] | None

@@ -49,7 +49,7 @@ SUBMISSION_FILE = "submission.json"
 SUMMARY_FILE = "summary.json"
 CONFIG_FILE = "config.json"
 SUITE_FILE = "suite.json"
-TIMING_KEYS = frozenset({"seconds"})
+TIMING_KEYS = frozenset({"seconds", "started_at"})
 """Keys that hold wall-clock time: they differ between two runs of the same episode and are ignored
 when records are compared (merging, resume checks)."""
 
@@ -181,6 +181,9 @@ def sum_usage(records: Iterable[dict[str, Any]]) -> dict[str, Any]:
         "fallbacks",
         "model_calls",
         "model_fallbacks",
+        "discarded_calls",
+        "discarded_input_tokens",
+        "discarded_output_tokens",
     )
     out: dict[str, Any] = {k: sum(r["usage"].get(k, 0) for r in records) for k in keys}
     out["seconds"] = round(sum(r["usage"].get("seconds", 0.0) for r in records), 3)

@@ -79,6 +79,9 @@ def usage_totals(calls: Sequence[Any], prices: Mapping[str, Any] | None = None) 
         "fallbacks": 0,
         "model_calls": 0,
         "model_fallbacks": 0,
+        "discarded_calls": 0,
+        "discarded_input_tokens": 0,
+        "discarded_output_tokens": 0,
     }
     by_role: dict[str, dict[str, float]] = {}
     cost = 0.0
@@ -94,10 +97,14 @@ def usage_totals(calls: Sequence[Any], prices: Mapping[str, Any] | None = None) 
         tot["cache_hits"] += int(bool(d.get("cache_hit")))
         tot["seconds"] += d.get("seconds", 0.0)
         tot["retries"] += d.get("retries", 0)
-        tot["fallbacks"] += int(d.get("fallback") is not None)
+        tot["fallbacks"] += int(d.get("fallback") is not None and not d.get("discarded"))
+        if d.get("discarded"):  # a speculative call the graph did not use (Context.speculate): spent, not used
+            tot["discarded_calls"] += 1
+            tot["discarded_input_tokens"] += d.get("input_tokens", 0)
+            tot["discarded_output_tokens"] += d.get("output_tokens", 0)
         if d.get("prompt_ref"):  # a call of an LLM role (offline roles and the world's annotations have none)
             tot["model_calls"] += 1
-            tot["model_fallbacks"] += int(d.get("fallback") is not None)
+            tot["model_fallbacks"] += int(d.get("fallback") is not None and not d.get("discarded"))
         if prices is not None:
             cost += _call_cost(d, prices.get(d.get("model", "")))
     tot["seconds"] = round(tot["seconds"], 6)

@@ -210,7 +210,8 @@ PRESETS: dict[str, dict[str, Any]] = {
                 "base_url": _DASHSCOPE,
                 "api_key_env": "DASHSCOPE_API_KEY",
                 "structured": "json_mode",
-                "price": {"input": 1.2, "output": 6.0},
+                # DashScope's implicit prompt cache bills a hit at 20 % of the input price
+                "price": {"input": 1.2, "output": 6.0, "cached_input": 0.24},
             },
             {
                 "model": "openai:qwen3-vl-plus",
@@ -218,7 +219,7 @@ PRESETS: dict[str, dict[str, Any]] = {
                 "api_key_env": "DASHSCOPE_API_KEY",
                 "structured": "json_mode",
                 "box_coords": "norm1000",
-                "price": {"input": 0.2, "output": 1.6},
+                "price": {"input": 0.2, "output": 1.6, "cached_input": 0.04},
             },
         ),
     },

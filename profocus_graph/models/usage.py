@@ -15,7 +15,16 @@ from typing import Any
 from profocus_graph.contracts import CallRecord
 from profocus_graph.models.config import ModelsConfig, Price
 
-__all__ = ["Usage", "usage_of", "call_cost", "summarize", "NO_USAGE_NOTE"]
+__all__ = [
+    "Usage",
+    "usage_of",
+    "cached_tokens_of",
+    "round_trips",
+    "model_requests",
+    "call_cost",
+    "summarize",
+    "NO_USAGE_NOTE",
+]
 
 NO_USAGE_NOTE = "no usage metadata in the reply: tokens counted as 0"
 
@@ -44,16 +53,32 @@ class Usage:
         }
 
 
+def cached_tokens_of(message: Any) -> int:
+    """Input tokens the provider served from its prompt cache, from whichever field it reports them in.
+
+    * OpenAI, and DashScope's OpenAI-compatible mode (implicit cache, billed at 20 % of the input price;
+      help.aliyun.com/model-studio/context-cache): ``usage.prompt_tokens_details.cached_tokens``, which
+      langchain-openai maps to ``usage_metadata.input_token_details.cache_read``;
+    * DeepSeek (api-docs.deepseek.com/guides/kv_cache): ``usage.prompt_cache_hit_tokens`` (with
+      ``prompt_cache_miss_tokens``), which langchain-openai leaves in ``response_metadata["token_usage"]``.
+    """
+    meta = getattr(message, "usage_metadata", None) or {}
+    read = (meta.get("input_token_details") or {}).get("cache_read")
+    if read:
+        return int(read)
+    raw = (getattr(message, "response_metadata", None) or {}).get("token_usage") or {}
+    return int(raw.get("prompt_cache_hit_tokens") or 0) if isinstance(raw, dict) else 0
+
+
 def usage_of(message: Any) -> Usage:
-    """Usage of one AI message (``usage_metadata`` incl. ``input_token_details.cache_read``)."""
+    """Usage of one AI message: tokens from ``usage_metadata``, cached ones by :func:`cached_tokens_of`."""
     meta = getattr(message, "usage_metadata", None)
     if not meta:
         return Usage(missing=1)
-    details = meta.get("input_token_details") or {}
     return Usage(
         input_tokens=int(meta.get("input_tokens") or 0),
         output_tokens=int(meta.get("output_tokens") or 0),
-        cached_input_tokens=int(details.get("cache_read") or 0),
+        cached_input_tokens=cached_tokens_of(message),
     )
 
 
@@ -116,3 +141,33 @@ def summarize(
         agg["seconds"] = round(agg["seconds"], 6)
         agg["cost_usd"] = round(agg["cost_usd"], 8)
     return {"total": total, "by_role": dict(by_role), "by_call": dict(by_call)}
+
+
+def model_requests(records: Iterable[CallRecord | Mapping[str, Any]]) -> list[CallRecord]:
+    """The records of calls that reached a model: an LLM role's (it has a prompt) that was not answered
+    by the response cache or an identical call in flight."""
+    out = []
+    for r in records:
+        rec = r if isinstance(r, CallRecord) else CallRecord.model_validate({k: v for k, v in r.items() if k != "id"})
+        if rec.prompt_ref and not rec.cache_hit:
+            out.append(rec)
+    return out
+
+
+def round_trips(records: Iterable[CallRecord | Mapping[str, Any]]) -> int:
+    """Sequential round trips to models among ``records`` (e.g. one step's): the model requests
+    (:func:`model_requests`) as time intervals ``[started_at, started_at + seconds]``, calls that overlap
+    in time counted once — the length of the critical path in calls, read from timestamps, not counted
+    by hand. Records without ``started_at`` count one each."""
+    spans = sorted(
+        (r.started_at, r.started_at + r.seconds) for r in model_requests(records) if r.started_at is not None
+    )
+    untimed = sum(1 for r in model_requests(records) if r.started_at is None)
+    trips, end = 0, float("-inf")
+    for start, stop in spans:
+        if start >= end:
+            trips += 1
+            end = stop
+        else:
+            end = max(end, stop)
+    return trips + untimed

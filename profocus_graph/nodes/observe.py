@@ -36,6 +36,7 @@ class ObserveUpdate(TypedDict):
     semantic_map: list[str]
     directions: list[str]
     viewpoint_summary: str | None
+    value_answer: dict[str, Any] | None
     decision: dict[str, Any] | None
 
 
@@ -96,5 +97,6 @@ async def observe(state: ProFocusState, runtime: Runtime[Context]) -> ObserveUpd
         "semantic_map": [],
         "directions": [],
         "viewpoint_summary": None,
+        "value_answer": None,
         "decision": None,
     }

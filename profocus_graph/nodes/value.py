@@ -16,6 +16,7 @@ from profocus_graph.context import Context
 from profocus_graph.contracts import CandidateInfo, SemanticValues, ValueInput, resolve_waypoint
 from profocus_graph.hooks import notify
 from profocus_graph.nodes._common import (
+    RoleAnswer,
     answers_of,
     ask_role,
     candidates_of,
@@ -26,7 +27,7 @@ from profocus_graph.nodes._common import (
 from profocus_graph.search import sanitise_value
 from profocus_graph.state import ProFocusState
 
-__all__ = ["value", "ValueUpdate", "new_waypoints"]
+__all__ = ["value", "ValueUpdate", "new_waypoints", "value_input", "ask_values"]
 
 
 class ValueUpdate(TypedDict):
@@ -72,30 +73,55 @@ def _valid_values(
     return values, fallbacks
 
 
+def value_input(state: ProFocusState) -> ValueInput | None:
+    """The input of eq. 7 for this step (None when there is no new waypoint to score)."""
+    new = new_waypoints(state)
+    if not new:
+        return None
+    return ValueInput(
+        instruction=state["instruction"],
+        trajectory_caption=state.get("trajectory_caption") or "",
+        semantic_map=tuple(state.get("semantic_map") or ()),
+        answers=answers_of(state),
+        new_waypoints=tuple(new),
+        objects=objects_of(state),
+        trajectory=history_of(state),
+        step=state["step"],
+    )
+
+
+async def ask_values(ctx: Context, inp: ValueInput, *, step: int, tag: str = "v") -> RoleAnswer[SemanticValues]:
+    """The orchestrator's semantic values for ``inp`` (the one call of eq. 7)."""
+    return await ask_role(
+        ctx, "value", inp, output=SemanticValues, role="orchestrator", call="value", step=step, tag=tag
+    )
+
+
+def _answered(state: ProFocusState) -> RoleAnswer[SemanticValues] | None:
+    """The values the orchestrator already asked for this step's final answers (``speculate``), if any."""
+    ready = state.get("value_answer")
+    if not ready or ready.get("step") != state["step"] or ready.get("answers") != len(state.get("query_history") or []):
+        return None
+    return RoleAnswer(
+        output=SemanticValues.model_validate(ready["output"]), calls=ready["calls"], fallbacks=ready["fallbacks"]
+    )
+
+
 async def value(state: ProFocusState, runtime: Runtime[Context]) -> ValueUpdate:
-    """Ask the orchestrator for V_sem of A_new with everything the loop gathered (S_t is stored by ``remember``)."""
+    """Ask the orchestrator for V_sem of A_new with everything the loop gathered (S_t is stored by ``remember``).
+
+    With ``Context.speculate="query+value"`` the orchestrator may have asked already, alongside its last
+    sufficiency check, with the same input: that answer is used and no call is made here.
+    """
     ctx = runtime.context
     step = state["step"]
-    new = new_waypoints(state)
-    answers = answers_of(state)
     calls: list[dict[str, Any]] = []
     fallbacks: list[dict[str, Any]] = []
     values: dict[str, float] = {}
-    if new:
-        inp = ValueInput(
-            instruction=state["instruction"],
-            trajectory_caption=state.get("trajectory_caption") or "",
-            semantic_map=tuple(state.get("semantic_map") or ()),
-            answers=answers,
-            new_waypoints=tuple(new),
-            objects=objects_of(state),
-            trajectory=history_of(state),
-            step=step,
-        )
-        asked = await ask_role(
-            ctx, "value", inp, output=SemanticValues, role="orchestrator", call="value", step=step, tag="v"
-        )
-        values, repaired = _valid_values(asked.output, new, step=step, default=ctx.default_value)
+    inp = value_input(state)
+    if inp is not None:
+        asked = _answered(state) or await ask_values(ctx, inp, step=step)
+        values, repaired = _valid_values(asked.output, list(inp.new_waypoints), step=step, default=ctx.default_value)
         calls, fallbacks = asked.calls, asked.fallbacks + repaired
     labels = dict(state.get("labels") or {})
     notify(ctx.observer, "values", instr_id=state["instr_id"], step=step, values=dict(values), labels=labels)

@@ -49,11 +49,18 @@ class Role(Runnable[In, Out], Generic[In, Out]):
 async def call_role(
     runnable: Runnable, input: Any, *, role: str, call: str, config: RunnableConfig | None = None
 ) -> tuple[Any, CallRecord]:
-    """Call any role implementation and return ``(output, record)``."""
+    """Call any role implementation and return ``(output, record)`` (the record says when it started)."""
+    started = time.time()
     acall = getattr(runnable, "acall", None)
     if acall is not None:
         out, record = await acall(input, config)
+        if record.started_at is None:
+            record.started_at = round(started, 6)
         return out, record
     t0 = time.perf_counter()
     out = await runnable.ainvoke(input, config)
-    return out, CallRecord(role=role, call=call, model=type(runnable).__name__, seconds=time.perf_counter() - t0)
+    seconds = time.perf_counter() - t0
+    record = CallRecord(
+        role=role, call=call, model=type(runnable).__name__, seconds=seconds, started_at=round(started, 6)
+    )
+    return out, record

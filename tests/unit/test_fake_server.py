@@ -257,7 +257,12 @@ def test_unusable_calls_counts_exactly_the_fallbacks_a_client_takes():
 
 
 def test_labels_in_finds_waypoint_labels_once_in_order():
-    assert labels_in("W2 (id x) ... W10, then W2 again; not XW3") == ["W2", "W10"]
+    assert labels_in("W2 at ... W10, then W2 again; not XW3") == ["W2", "W10"]
+
+
+def test_labels_in_prefers_the_labels_a_prompt_lists_as_choices():
+    prompt = "Step 0: at W0, then W1.\nCandidates:\nW4 (id abc): heading 30\nW2 (id def): heading -10\nW4 again"
+    assert labels_in(prompt) == ["W4", "W2"]
 
 
 def test_the_cli_serves_until_terminated_and_prints_its_counters():
@@ -281,3 +286,46 @@ def test_the_cli_serves_until_terminated_and_prints_its_counters():
         proc.send_signal(signal.SIGTERM)
         _, err = proc.communicate(timeout=20)
     assert proc.returncode == 0 and '"chat_requests": 1' in err
+
+
+def _chat(url: str, messages: list[dict], model: str = "m") -> dict:
+    import json as _json
+    import urllib.request as _req
+
+    body = _json.dumps({"model": model, "messages": messages}).encode()
+    request = _req.Request(url + "/chat/completions", data=body, headers={"content-type": "application/json"})
+    return _json.loads(_req.urlopen(request, timeout=10).read())["usage"]
+
+
+def test_the_prompt_cache_counts_a_shared_prefix_in_openai_blocks():
+    system = {"role": "system", "content": "x" * 6000}  # 1,500 tokens at 4 characters a token
+    with FakeOpenAIServer() as srv:
+        first = _chat(srv.url, [system, {"role": "user", "content": "one"}])
+        second = _chat(srv.url, [system, {"role": "user", "content": "two"}])
+        other = _chat(srv.url, [system, {"role": "user", "content": "two"}], model="other")
+        short = _chat(srv.url, [{"role": "system", "content": "x" * 800}, {"role": "user", "content": "a"}])
+        again = _chat(srv.url, [{"role": "system", "content": "x" * 800}, {"role": "user", "content": "a"}])
+        stats = srv.stats()
+    assert first["prompt_tokens_details"]["cached_tokens"] == 0
+    cached = second["prompt_tokens_details"]["cached_tokens"]
+    assert (
+        cached % 128 == 0 and 1024 <= cached <= second["prompt_tokens"] and second["prompt_tokens"] - cached < 128 + 8
+    )
+    assert other["prompt_tokens_details"]["cached_tokens"] == 0  # caches are per model
+    assert short["prompt_tokens_details"]["cached_tokens"] == again["prompt_tokens_details"]["cached_tokens"] == 0
+    assert stats["cached_tokens"] == cached and stats["prompt_tokens"] > 3 * 1500
+
+
+def test_the_prompt_cache_in_deepseek_style_and_switched_off():
+    system = {"role": "system", "content": "y" * 2000}
+    with FakeOpenAIServer(cache_style="deepseek") as srv:
+        _chat(srv.url, [system, {"role": "user", "content": "one"}])
+        u = _chat(srv.url, [system, {"role": "user", "content": "two"}])
+    assert u["prompt_cache_hit_tokens"] % 64 == 0 and u["prompt_cache_hit_tokens"] >= 448
+    assert u["prompt_cache_hit_tokens"] + u["prompt_cache_miss_tokens"] == u["prompt_tokens"]
+    with FakeOpenAIServer(prefix_cache=False) as srv:
+        _chat(srv.url, [system, {"role": "user", "content": "one"}])
+        u = _chat(srv.url, [system, {"role": "user", "content": "two"}])
+    assert "prompt_tokens_details" not in u and "prompt_cache_hit_tokens" not in u
+    with pytest.raises(ValueError, match="cache_style"):
+        FakeOpenAIServer(cache_style="anthropic")

@@ -82,3 +82,39 @@ def test_summarize_by_role_call_and_total_with_prices():
     assert t["cost_usd"] == pytest.approx((3000 * 2.5 + 150 * 10.0) / 1e6)
     assert s["by_role"]["orchestrator"]["calls"] == 2 and s["by_call"]["perceiver/answer"]["fallbacks"] == 1
     assert summarize([])["total"]["calls"] == 0
+
+
+def test_cached_tokens_are_read_from_openai_and_deepseek_usage():
+    from langchain_core.messages import AIMessage
+
+    from profocus_graph.models.usage import cached_tokens_of, usage_of
+
+    openai = AIMessage(
+        content="{}",
+        usage_metadata={
+            "input_tokens": 2000,
+            "output_tokens": 5,
+            "total_tokens": 2005,
+            "input_token_details": {"cache_read": 1536},
+        },
+    )
+    deepseek = AIMessage(
+        content="{}",
+        usage_metadata={"input_tokens": 2000, "output_tokens": 5, "total_tokens": 2005},
+        response_metadata={
+            "token_usage": {"prompt_tokens": 2000, "prompt_cache_hit_tokens": 1920, "prompt_cache_miss_tokens": 80}
+        },
+    )
+    assert cached_tokens_of(openai) == 1536 and usage_of(openai).cached_input_tokens == 1536
+    assert cached_tokens_of(deepseek) == 1920 and usage_of(deepseek).cached_input_tokens == 1920
+    assert cached_tokens_of(AIMessage(content="")) == 0
+
+
+def test_a_deepseek_reply_over_http_is_priced_at_the_cached_rate():
+    from profocus_graph.contracts import CallRecord
+    from profocus_graph.models.config import Price
+    from profocus_graph.models.usage import call_cost
+
+    rec = CallRecord(role="orchestrator", call="query", input_tokens=2000, cached_input_tokens=1920, output_tokens=10)
+    price = Price(input=0.28, output=0.42, cached_input=0.028)
+    assert call_cost(rec, price) == pytest.approx((80 * 0.28 + 1920 * 0.028 + 10 * 0.42) / 1e6)
