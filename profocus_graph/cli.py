@@ -25,6 +25,8 @@ from profocus_graph.cli_options import (
     DatasetOpt,
     EnvName,
     EnvOpt,
+    EstimateOpt,
+    EstimateSampleOpt,
     ForceOpt,
     MattersimDataOpt,
     MattersimPathOpt,
@@ -160,12 +162,17 @@ def eval_cmd(
     retry_errors: RetryErrorsOpt = False,
     force: ForceOpt = False,
     break_after: BreakAfterOpt = 3,
+    estimate: EstimateOpt = False,
+    estimate_sample: EstimateSampleOpt = 3,
 ) -> None:
     """Evaluate an agent on a dataset split (or every run of a --suite); print NE/SR/OSR/SPL/nDTW,
     write episodes.jsonl and submission.json. Running the same command again resumes."""
-    run_opts = {"preflight": not no_preflight, "retry_errors": retry_errors, "break_after": break_after}
     folders = {"views": views, "mattersim_data": mattersim_data, "mattersim_path": mattersim_path}
     world = {"env": env, "data": data, **folders, "depth": depth}
+    if estimate:
+        _estimate(agent, suite, world, dataset, split, limit, seed, models, set_, context, estimate_sample)
+        return
+    run_opts = {"preflight": not no_preflight, "retry_errors": retry_errors, "break_after": break_after}
     if suite is not None:
         outcomes = _eval_suite(
             suite,
@@ -202,6 +209,43 @@ def eval_cmd(
         context=context,
         force=force,
         run_opts=run_opts,
+    )
+
+
+def _estimate(
+    agent: str,
+    suite: Path | None,
+    world: dict[str, Any],
+    dataset: str | None,
+    split: str | None,
+    limit: int | None,
+    seed: int,
+    models: str,
+    set_: list[str] | None,
+    context: list[str] | None,
+    sample: int,
+) -> None:
+    """``eval --estimate``: no episode is run for real; see :mod:`profocus_graph.evaluation.estimate`."""
+    from profocus_graph.errors import ConfigError
+    from profocus_graph.evaluation.estimate_cli import estimate_single, estimate_suite
+
+    if sample < 1:
+        raise ConfigError(f"--estimate-sample must be at least 1, got {sample}")
+    if suite is not None:
+        if context or set_ or models != "offline":
+            raise ConfigError("--suite runs are configured by the suite file; drop --context/--models/--set")
+        estimate_suite(suite, world=world, split=split, limit=limit, sample=sample)
+        return
+    from profocus_graph.envs import make_world
+
+    env_, data = world["env"] or "synthetic", world["data"]
+    dataset, split = _dataset_split(env_, dataset, split)
+    options = world_options(env_, world["views"], world["mattersim_data"], world["mattersim_path"], world["depth"])
+    world_ = make_world(env_, data=str(data) if data else None, **options)
+    episodes = world_.episodes(dataset, split)[:limit]
+    title = f"{agent} on {dataset} {split} ({env_}) with {models}, estimate"
+    estimate_single(
+        agent, world_, episodes, title=title, models=models, set_=set_, context=context, sample=sample, seed=seed
     )
 
 

@@ -35,6 +35,8 @@ __all__ = [
     "NoPreflightOpt",
     "RetryErrorsOpt",
     "ForceOpt",
+    "EstimateOpt",
+    "EstimateSampleOpt",
     "BreakAfterOpt",
     "RerunOpt",
     "context_settings",
@@ -105,6 +107,14 @@ NoPreflightOpt = Annotated[
     ),
 ]
 RetryErrorsOpt = Annotated[bool, typer.Option("--retry-errors", help="run the episodes that errored again")]
+EstimateOpt = Annotated[
+    bool,
+    typer.Option(
+        help="run nothing: price the run (or every run of --suite) from a few sample episodes against a local "
+        "fake model server, and print calls, tokens (cached apart), images, pixels and dollars"
+    ),
+]
+EstimateSampleOpt = Annotated[int, typer.Option(help="with --estimate: sample episodes per run")]
 ForceOpt = Annotated[
     bool,
     typer.Option(

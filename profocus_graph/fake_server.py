@@ -275,6 +275,8 @@ class FakeOpenAIServer:
     cache_style: str = "openai"
     """``openai`` (1,024 tokens, then steps of 128; ``prompt_tokens_details.cached_tokens``) or ``deepseek``
     (64-token units; ``prompt_cache_hit_tokens``)."""
+    cache_styles: dict[str, str] = field(default_factory=dict)
+    """Per model name, a style other than ``cache_style`` (one server standing in for several providers)."""
     host: str = "127.0.0.1"
     port: int = 0
     backlog: int = 128
@@ -298,7 +300,9 @@ class FakeOpenAIServer:
         self._thread: threading.Thread | None = None
         self._attempts: Counter[str] = Counter()
         self.counters: Counter[str] = Counter()
-        self.cache = PrefixCache(self.cache_style) if self.prefix_cache else None
+        for style in (self.cache_style, *self.cache_styles.values()):
+            PrefixCache(style)  # an unknown style fails here, not at the first request
+        self._caches: dict[str, PrefixCache] = {}
 
     # ........................................................ lifecycle
     @property
@@ -373,6 +377,16 @@ class FakeOpenAIServer:
     def __exit__(self, *exc: Any) -> None:
         self.stop()
 
+    def cache_of(self, model: Any) -> PrefixCache | None:
+        """The simulated prompt cache of ``model`` (None with ``prefix_cache=False``)."""
+        if not self.prefix_cache:
+            return None
+        name = str(model)
+        with self._lock:
+            if name not in self._caches:
+                self._caches[name] = PrefixCache(self.cache_styles.get(name, self.cache_style))
+            return self._caches[name]
+
     # ........................................................ counters
     def stats(self) -> dict[str, Any]:
         """Requests, chat requests, images received, replies by outcome and faults sent."""
@@ -435,8 +449,9 @@ class FakeOpenAIServer:
                 self.counters["tool_replies"] += 1
         if self.latency:
             time.sleep(self.latency)
-        if self.cache is not None and status == 200:
-            self.cache.store(body)  # a prefix is cached once its request is answered
+        cache = self.cache_of(body.get("model"))
+        if cache is not None and status == 200:
+            cache.store(body)  # a prefix is cached once its request is answered
         self._send(handler, status, payload)
 
     def _answer(self, body: dict[str, Any], headers: dict[str, str], n: int) -> tuple[int, Any, str]:
@@ -527,8 +542,9 @@ class FakeOpenAIServer:
                 chars = sum(len(_text(m.get("content"))) for m in msgs)
                 prompt = max(1, chars // CHARS_PER_TOKEN) + IMAGE_TOKENS * images
                 u = {"prompt_tokens": prompt, "completion_tokens": max(1, len(text) // CHARS_PER_TOKEN)}
-                if self.cache is not None:
-                    u.update(self.cache.usage_fields(prompt, self.cache.lookup(body, prompt)))
+                cache = self.cache_of(body.get("model"))
+                if cache is not None:
+                    u.update(cache.usage_fields(prompt, cache.lookup(body, prompt)))
             u.setdefault("total_tokens", u.get("prompt_tokens", 0) + u.get("completion_tokens", 0))
             cached = (u.get("prompt_tokens_details") or {}).get("cached_tokens", u.get("prompt_cache_hit_tokens", 0))
             with self._lock:

@@ -102,6 +102,8 @@ class _Draw:
                         o for o in options if _valid_const(self.ref(o["$ref"]) if "$ref" in o else o, self.fixed[name])
                     ]
                     options = fits or options
+                elif name is not None and "waypoint" in name.lower() and self.labels:  # name a label, not null
+                    options = [o for o in options if o.get("type") != "null"] or options
                 return self.value(self.rng.choice(options), name, depth + 1)
         if "allOf" in schema:
             merged: dict[str, Any] = {}
@@ -171,7 +173,8 @@ class _Draw:
         required = set(schema.get("required") or [])
         out = {}
         for key, sub in props.items():
-            if key in required or key in self.fixed or self.rng.random() < 0.7:
+            named = "waypoint" in key.lower() and bool(self.labels)  # a decision names one of the listed labels
+            if key in required or key in self.fixed or named or self.rng.random() < 0.7:
                 out[key] = self.value(sub, key, depth + 1)
         return out
 

@@ -24,7 +24,19 @@ from typing import Any
 from profocus_graph.models.config import MODEL_ROLES, ModelsConfig, load_models_config
 from profocus_graph.models.usage import model_requests, round_trips
 
-__all__ = ["Profile", "Estimate", "profile", "fake_models", "aestimate", "ESTIMATE_SAMPLE"]
+__all__ = [
+    "Profile",
+    "Estimate",
+    "EstimateRun",
+    "profile",
+    "fake_models",
+    "aestimate",
+    "run_estimate",
+    "estimate_table",
+    "estimate_notes",
+    "ESTIMATE_SAMPLE",
+    "ESTIMATE_FIXED",
+]
 
 ESTIMATE_SAMPLE = 3
 """Episodes per agent the estimate runs by default."""
@@ -138,29 +150,104 @@ class Estimate:
         return None if c is None else c * self.episodes
 
 
+def cache_styles(models: ModelsConfig) -> dict[str, str]:
+    """Per model name (as requested), the prompt-cache rule of its provider: DeepSeek's 64-token units for
+    DeepSeek's API, else OpenAI's (OpenAI; DashScope's implicit cache also starts at 1,024 tokens)."""
+    out = {}
+    for role in MODEL_ROLES:
+        spec = models.role(role)
+        if not spec.offline:
+            out[spec.model_name] = "deepseek" if "deepseek.com" in (spec.base_url or "") else "openai"
+    return out
+
+
+@dataclass(frozen=True)
+class EstimateRun:
+    """One run to estimate: its name, agent, models (the real configuration) and Context settings."""
+
+    name: str
+    agent: str
+    models: ModelsConfig
+    settings: Mapping[str, Any] = field(default_factory=dict)
+
+
+ESTIMATE_FIXED = {"action": "move", "query": "What is on this side, and where does it lead?"}
+"""What the fake server holds fixed while estimating: the decider keeps moving (episodes run to the step
+cap: an upper bound) and a query is a question (sufficiency stays random, so the loop's depth varies)."""
+
+
 async def aestimate(
-    world: Any,
-    agents: Mapping[str, Any],
-    sample: Mapping[str, Sequence[Any]],
-    totals: Mapping[str, int],
-    out_dir: Path,
-    *,
-    server: Any,
-    prices: Mapping[str, Any] | None,
+    world: Any, runs: Sequence[EstimateRun], episodes: Sequence[Any], *, sample: int, seed: int, out_dir: Path
 ) -> list[Estimate]:
-    """Run ``sample[name]`` with each agent of ``agents`` (built on :func:`fake_models`), one at a time,
-    and project to ``totals[name]`` episodes."""
+    """Run a stable sample of ``sample`` of ``episodes`` for each run against an in-process fake server
+    (:func:`fake_models`) and project to ``len(episodes)``; one run at a time, one episode at a time."""
+    from profocus_graph.agents import make_agent
     from profocus_graph.evaluation.results import read_results
     from profocus_graph.evaluation.runner import arun_eval
+    from profocus_graph.evaluation.suites import sample_episodes
+    from profocus_graph.fake_server import FakeOpenAIServer
 
+    chosen = sample_episodes(list(episodes), sample, seed)
     out = []
-    for name, agent in agents.items():
-        folder = out_dir / name
-        await arun_eval(world, agent, sample[name], folder, concurrency=1, prices=prices, break_after=0)
-        out.append(Estimate(agent=name, sample=profile(read_results(folder / "episodes.jsonl")), episodes=totals[name]))
+    styles = {name: style for run in runs for name, style in cache_styles(run.models).items()}
+    with FakeOpenAIServer(fixed=dict(ESTIMATE_FIXED), seed=seed, cache_styles=styles) as srv:
+        for run in runs:
+            agent = make_agent(run.agent, models=fake_models(run.models, srv.url), seed=seed, **dict(run.settings))
+            folder = out_dir / run.name
+            prices = run.models.prices()
+            await arun_eval(world, agent, chosen, folder, concurrency=1, prices=prices, break_after=0)
+            sample_profile = profile(read_results(folder / "episodes.jsonl"))
+            out.append(Estimate(agent=run.name, sample=sample_profile, episodes=len(episodes)))
     return out
 
 
 def run_estimate(*args: Any, **kwargs: Any) -> list[Estimate]:
     """:func:`aestimate` outside an event loop."""
     return asyncio.run(aestimate(*args, **kwargs))
+
+
+def _n(x: float) -> str:
+    for div, unit in ((1e9, "G"), (1e6, "M"), (1e3, "k")):
+        if abs(x) >= div:
+            return f"{x / div:.3g}{unit}"
+    return f"{x:.0f}"
+
+
+def estimate_table(title: str, estimates: Sequence[Estimate]) -> Any:
+    """The projection as a rich table: one row per run (totals over the run's episodes)."""
+    from rich import box
+    from rich.table import Table
+
+    t = Table(title=title, box=box.SIMPLE_HEAD, padding=(0, 1), pad_edge=False)
+    t.add_column("run", no_wrap=True)
+    for col in ("eps", "steps", "calls", "in tok", "cached", "out tok", "images", "pixels", "USD", "USD/ep"):
+        t.add_column(col, justify="right", no_wrap=True)
+    for e in estimates:
+        p = e.sample
+        cost = e.cost_usd
+        t.add_row(
+            e.agent,
+            f"{e.episodes:,}",
+            f"{p.steps:.1f}",
+            _n(e.total("calls")),
+            _n(e.total("input_tokens")),
+            f"{100 * p.cached_share:.0f}%",
+            _n(e.total("output_tokens")),
+            _n(e.total("images")),
+            _n(e.total("pixels")),
+            "?" if cost is None else f"{cost:,.2f}",
+            "?" if cost is None else f"{cost / max(e.episodes, 1):.4f}",
+        )
+    return t
+
+
+def estimate_notes(estimates: Sequence[Estimate]) -> list[str]:
+    """Per run, what the table leaves out: round trips a step and speculative calls discarded."""
+    out = []
+    for e in estimates:
+        p = e.sample
+        line = f"{e.agent}: {p.calls:.1f} calls and {p.round_trips:.1f} sequential round trips a step"
+        if p.discarded_calls:
+            line += f"; {_n(e.total('discarded_calls'))} speculative calls discarded ({_n(e.total('discarded_tokens'))} tokens)"
+        out.append(line)
+    return out

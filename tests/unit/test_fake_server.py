@@ -329,3 +329,14 @@ def test_the_prompt_cache_in_deepseek_style_and_switched_off():
     assert "prompt_tokens_details" not in u and "prompt_cache_hit_tokens" not in u
     with pytest.raises(ValueError, match="cache_style"):
         FakeOpenAIServer(cache_style="anthropic")
+
+
+def test_a_random_decision_always_names_one_of_the_listed_labels():
+    import random as _random
+
+    from profocus_graph.contracts import Decision
+    from profocus_graph.fake_values import random_value
+
+    schema = Decision.model_json_schema()
+    picks = [random_value(schema, _random.Random(i), labels=["W1", "W2"], fixed={"action": "move"}) for i in range(40)]
+    assert all(p["action"] == "move" and p["waypoint"] in ("W1", "W2") for p in picks)

@@ -171,7 +171,7 @@ def test_every_prompt_states_the_angle_convention(pid):
 def test_a_recorded_ref_finds_its_prompt_and_notices_an_edit(tmp_path):
     prompt = PromptLibrary().get("orchestrator/value")
     assert PromptLibrary().get(prompt.ref) is not None and PromptLibrary().get(prompt.ref).hash == prompt.hash
-    _write(tmp_path / "orchestrator" / "value.v1.jinja", prompt.source.read_text(encoding="utf-8") + "\nEdited.\n")
+    _write(tmp_path / "orchestrator" / prompt.source.name, prompt.source.read_text(encoding="utf-8") + "\nEdited.\n")
     with pytest.raises(PromptError, match="was edited since"):
         PromptLibrary(override_dir=tmp_path).get(prompt.ref)
 
