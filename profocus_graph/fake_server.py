@@ -18,7 +18,7 @@ are drawn per attempt, so a retried request can succeed:
 * ``p_malformed``: the reply text is broken — half of these *repairable* (prose around the JSON, a
   code fence, a trailing comma), half *unusable* (prose with no JSON);
 * ``p_429`` / ``p_500``: an HTTP error with an OpenAI-style error body;
-* ``latency``: seconds to wait before each reply;
+* ``latency``: seconds from a request's arrival to its reply (the server's own work is inside them);
 * ``models``: if given, any other model name is answered 404 ``model_not_found``;
 * ``api_key``: if given, a request with another key is answered 401 quoting the ``Authorization`` header
   it got, as some providers do (the case secret scrubbing must handle).
@@ -225,19 +225,25 @@ class PrefixCache:
             out.append(h)
         return out
 
-    def lookup(self, body: Mapping[str, Any], prompt_tokens: int) -> int:
-        """Tokens of ``body``'s prompt found cached (0 below the minimum), at most ``prompt_tokens``."""
+    def chain(self, body: Mapping[str, Any]) -> list[str]:
+        """The hashes of ``body``'s complete blocks, each chained to the ones before it."""
+        return self._chain(body)
+
+    def lookup(self, body: Mapping[str, Any] | list[str], prompt_tokens: int) -> int:
+        """Tokens of a prompt (a body, or its :meth:`chain`) found cached (0 below the minimum), at most
+        ``prompt_tokens``."""
+        chain = body if isinstance(body, list) else self._chain(body)
         hits = 0
         with self._lock:
-            for h in self._chain(body):
+            for h in chain:
                 if h not in self._seen:
                     break
                 hits += 1
         tokens = min(hits * self.block_tokens, prompt_tokens)
         return tokens if tokens >= max(self.min_tokens, 1) else 0
 
-    def store(self, body: Mapping[str, Any]) -> None:
-        chain = self._chain(body)
+    def store(self, body: Mapping[str, Any] | list[str]) -> None:
+        chain = body if isinstance(body, list) else self._chain(body)
         with self._lock:
             self._seen.update(chain)
 
@@ -285,8 +291,8 @@ class FakeOpenAIServer:
     headers: list[dict[str, str]] = field(default_factory=list)
     """Request headers, names in lower case."""
     log: list[dict[str, Any]] = field(default_factory=list)
-    """One entry per chat request: ``{n, model, messages, continues, schema, outcome, images}`` (``schema``:
-    the name the request gives its schema, e.g. ``Decision``)."""
+    """One entry per chat request: ``{n, model, messages, continues, schema, outcome, images, seconds}``
+    (``schema``: the name the request gives its schema, e.g. ``Decision``; ``seconds``: arrival to reply)."""
 
     def __post_init__(self) -> None:
         for name in ("p_malformed", "p_429", "p_500"):
@@ -303,6 +309,7 @@ class FakeOpenAIServer:
         for style in (self.cache_style, *self.cache_styles.values()):
             PrefixCache(style)  # an unknown style fails here, not at the first request
         self._caches: dict[str, PrefixCache] = {}
+        self._local = threading.local()
 
     # ........................................................ lifecycle
     @property
@@ -333,6 +340,7 @@ class FakeOpenAIServer:
                 server._get(self)
 
             def do_POST(self) -> None:  # noqa: N802
+                self.arrived = time.perf_counter()
                 n = int(self.headers.get("content-length") or 0)
                 raw = self.rfile.read(n) if n else b""
                 try:
@@ -432,6 +440,8 @@ class FakeOpenAIServer:
         if not handler.path.rstrip("/").endswith("/chat/completions"):
             self._send(handler, 404, _error(f"no route {handler.path}", "not_found", 404))
             return
+        cache = self.cache_of(body.get("model"))
+        self._local.chain = cache.chain(body) if cache is not None else None  # hashed once, before the wait
         status, payload, outcome = self._answer(body, headers, n)
         entry = {
             "n": n,
@@ -447,12 +457,13 @@ class FakeOpenAIServer:
             self.counters[f"outcome:{outcome}"] += 1
             if isinstance(payload, dict) and (payload.get("choices") or [{}])[0].get("message", {}).get("tool_calls"):
                 self.counters["tool_replies"] += 1
-        if self.latency:
-            time.sleep(self.latency)
-        cache = self.cache_of(body.get("model"))
+        arrived = getattr(handler, "arrived", time.perf_counter())
+        if self.latency:  # the reply leaves `latency` after the request arrived: our own work is inside it
+            time.sleep(max(0.0, self.latency - (time.perf_counter() - arrived)))
         if cache is not None and status == 200:
-            cache.store(body)  # a prefix is cached once its request is answered
+            cache.store(self._local.chain)  # a prefix is cached once its request is answered
         self._send(handler, status, payload)
+        entry["seconds"] = round(time.perf_counter() - arrived, 6)
 
     def _answer(self, body: dict[str, Any], headers: dict[str, str], n: int) -> tuple[int, Any, str]:
         """(status, payload, outcome) for one chat request."""
@@ -544,7 +555,8 @@ class FakeOpenAIServer:
                 u = {"prompt_tokens": prompt, "completion_tokens": max(1, len(text) // CHARS_PER_TOKEN)}
                 cache = self.cache_of(body.get("model"))
                 if cache is not None:
-                    u.update(cache.usage_fields(prompt, cache.lookup(body, prompt)))
+                    chain = getattr(self._local, "chain", None)
+                    u.update(cache.usage_fields(prompt, cache.lookup(body if chain is None else chain, prompt)))
             u.setdefault("total_tokens", u.get("prompt_tokens", 0) + u.get("completion_tokens", 0))
             cached = (u.get("prompt_tokens_details") or {}).get("cached_tokens", u.get("prompt_cache_hit_tokens", 0))
             with self._lock:

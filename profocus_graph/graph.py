@@ -27,7 +27,7 @@ from langgraph.store.memory import InMemoryStore
 
 from profocus_graph.context import Context
 from profocus_graph.nodes.act import act
-from profocus_graph.nodes.bd_mcts import bd_mcts
+from profocus_graph.nodes.bd_mcts import abd_mcts
 from profocus_graph.nodes.decide import decide
 from profocus_graph.nodes.describe import describe
 from profocus_graph.nodes.directions import directions
@@ -62,7 +62,10 @@ NODES = (
 )
 
 
-def after_observe(
+# Routers and the pure search node are ``async`` although they never wait: LangGraph runs a sync function of
+# an async graph in a thread pool, a thread hand-off per call (8 a step), which cost more than the graph's
+# own nodes (evals/perf/bench_graph_cost.py).
+async def after_observe(
     state: ProFocusState, runtime: Runtime[Context]
 ) -> Literal["scan", "directions", "places", "__end__"]:
     """The baselines' own observation (NavGPT: directions; MapGPT: places), else the ProFocus scan."""
@@ -71,17 +74,17 @@ def after_observe(
     return {"navgpt": "directions", "mapgpt": "places"}.get(runtime.context.reasoning, "scan")
 
 
-def after_semantic_map(state: ProFocusState, runtime: Runtime[Context]) -> Literal["orchestrate", "describe", "value"]:
+async def after_semantic_map(state: ProFocusState, runtime: Runtime[Context]) -> Literal["orchestrate", "describe", "value"]:
     """Proactive perception (the query loop), passive (w/o PP), or none (V_sem from C_t alone)."""
     return {"proactive": "orchestrate", "passive": "describe"}.get(runtime.context.perception, "value")
 
 
-def after_orchestrate(state: ProFocusState) -> Literal["perceive", "value"]:
+async def after_orchestrate(state: ProFocusState) -> Literal["perceive", "value"]:
     """The sufficiency edge: insufficient (a pending query) loops to perceive; the cap is enforced in orchestrate."""
     return "perceive" if state.get("pending_query") else "value"
 
 
-def after_act(state: ProFocusState) -> Literal["observe", "__end__"]:
+async def after_act(state: ProFocusState) -> Literal["observe", "__end__"]:
     return END if state.get("done") else "observe"
 
 
@@ -103,7 +106,7 @@ def add_profocus(b: StateGraph, *, after: str = START) -> StateGraph:
     b.add_node("perceive", perceive)
     b.add_node("describe", describe)
     b.add_node("value", value)
-    b.add_node("bd_mcts", bd_mcts)
+    b.add_node("bd_mcts", abd_mcts)
     b.add_node("directions", directions)
     b.add_node("places", places)
     b.add_node("remember", remember)

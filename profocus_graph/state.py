@@ -12,11 +12,22 @@ from typing import Annotated, Any
 
 from typing_extensions import TypedDict  # not typing's: pydantic builds JSON schemas (LangGraph Server, Studio) from it
 
-__all__ = ["ProFocusState", "InputState", "OutputState", "append_unique", "latest_step", "merge_dict", "union_edges"]
+__all__ = [
+    "ProFocusState",
+    "InputState",
+    "OutputState",
+    "append_unique",
+    "this_step",
+    "latest_step",
+    "merge_dict",
+    "union_edges",
+]
 
 
 def append_unique(old: list[dict[str, Any]] | None, new: list[dict[str, Any]] | None) -> list[dict[str, Any]]:
     """Append items whose ``id`` is not already present (idempotent under replay)."""
+    if not new:  # most updates add nothing (no fallback): no copy, no id set
+        return old if old is not None else []
     out = list(old or [])
     seen = {item.get("id") for item in out}
     for item in new or []:
@@ -24,6 +35,16 @@ def append_unique(old: list[dict[str, Any]] | None, new: list[dict[str, Any]] | 
             out.append(item)
             seen.add(item.get("id"))
     return out
+
+
+def this_step(old: list[dict[str, Any]] | None, new: list[dict[str, Any]] | None) -> list[dict[str, Any]]:
+    """The items of the most recent ``step`` only, each ``id`` once: a step's records until ``act`` moves
+    them to the episode's lists (so those are written once a step, not by every call)."""
+    if not new:
+        return old if old is not None else []
+    last = max(i["step"] for i in new)
+    kept = [i for i in old or [] if i["step"] >= last]
+    return append_unique(kept, [i for i in new if i["step"] >= last])
 
 
 def latest_step(old: list[dict[str, Any]] | None, new: list[dict[str, Any]] | None) -> list[dict[str, Any]]:
@@ -69,15 +90,23 @@ class OutputState(TypedDict, total=False):
     stop_reason: str
     """``decided`` (the decider stopped), ``step-cap``, ``no-candidates``."""
     calls: Annotated[list[dict[str, Any]], append_unique]
-    """:class:`CallRecord` dumps, one per role call, each with an ``id``."""
+    """:class:`CallRecord` dumps, one per role call, each with an ``id``: the steps done (``act`` adds each
+    step's at its end; the current step's are in ``step_calls``)."""
     fallbacks: Annotated[list[dict[str, Any]], append_unique]
-    """Every fallback taken: ``{id, step, role, call, reason}``."""
+    """Every fallback taken: ``{id, step, role, call, reason}`` (the current step's are in ``step_fallbacks``)."""
     steps_log: Annotated[list[dict[str, Any]], append_unique]
     """Per-step detail for results and recordings."""
 
 
 class ProFocusState(InputState, OutputState, total=False):
     """Everything the nodes read and write, field by field."""
+
+    # --- this step's records (moved to ``calls``/``fallbacks`` by ``act``: a growing list is checkpointed
+    # whole each time it changes, so it changes once a step, not with every call)
+    step_calls: Annotated[list[dict[str, Any]], this_step]
+    """The current step's :class:`CallRecord` dumps, as each node adds them."""
+    step_fallbacks: Annotated[list[dict[str, Any]], this_step]
+    """The current step's fallbacks."""
 
     # --- where the agent is
     step: int

@@ -103,6 +103,9 @@ def main(argv: list[str] | None = None) -> int:
     args = ap.parse_args(argv)
     world = make_world("synthetic")
     episodes = world.episodes("synthetic", "val")[: args.episodes]
+    for scan in {e.scan for e in episodes}:  # render every panorama first: the world's rendering is not the graph's
+        for vp in world.house(scan).viewpoints:
+            world.rendered(scan, vp)
     fixes = ["--fix", "action=move", "--fix", "sufficient=false", "--fix", "query=Is there a doorway on this side?"]
     with tempfile.TemporaryDirectory() as tmp, fake_server_process("--latency", str(args.latency), *fixes) as url:
         models = fake_models(load_models_config(preset="local-vllm", overrides=[f"cache.path={tmp}/c.sqlite"]), url)

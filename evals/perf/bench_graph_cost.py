@@ -7,7 +7,11 @@
    episodes for the same number of steps in one process, interleaved, so machine load hits both;
    the ratio is the graph's own cost over LangGraph's (goal ≤ 2×).
 2. Checkpoint size with a checkpointer on: the serialised state after steps 5, 15 and 30, and bytes
-   per step of trajectory (state must not grow faster than the trajectory).
+   per step of trajectory (state must not grow faster than the trajectory); and what the checkpointer
+   stored in all (every channel is stored whole at each version it reaches, so a list written by every
+   node is stored again and again).
+
+Per-step time is wall time (the machine's load shows in it) and the process's CPU time (less so).
 
     PROFOCUS_DATA=../shared/data .venv/bin/python evals/perf/bench_graph_cost.py [--episodes 6] [--steps 30]
 
@@ -134,13 +138,19 @@ def noop_twin(max_steps: int) -> Any:
 
 # ------------------------------------------------------------------ measuring
 async def _timed(graph: Any, inp: dict[str, Any], context: Context, steps: int) -> float:
+    return (await _timed_cpu(graph, inp, context, steps))[0]
+
+
+async def _timed_cpu(graph: Any, inp: dict[str, Any], context: Context, steps: int) -> tuple[float, float]:
+    """(wall, CPU) seconds per step."""
     config = {"recursion_limit": 40 + steps * 20, "configurable": {"thread_id": inp["instr_id"]}}
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     await graph.ainvoke(inp, config, context=context)
-    return (time.perf_counter() - t0) / steps
+    return (time.perf_counter() - t0) / steps, (time.process_time() - c0) / steps
 
 
-async def overhead(world: Any, episodes: list[Any], steps: int, rounds: int) -> tuple[list[float], list[float]]:
+async def overhead(world: Any, episodes: list[Any], steps: int, rounds: int) -> tuple[list[tuple], list[tuple]]:
+    """(wall, CPU) per step of each episode run, for the graph and its twin."""
     real = build_graph().compile(store=InMemoryStore())
     twin = noop_twin(steps)
     roles = instant_roles()
@@ -149,16 +159,16 @@ async def overhead(world: Any, episodes: list[Any], steps: int, rounds: int) -> 
         for ep in episodes:
             env = world.env()
             env.reset(ep.task())
-            real_t.append(
-                await _timed(real, initial_state(ep.task()), Context(env=env, roles=roles, max_steps=steps), steps)
-            )
+            ctx = Context(env=env, roles=roles, max_steps=steps)
+            real_t.append(await _timed_cpu(real, initial_state(ep.task()), ctx, steps))
             twin_in = {**initial_state(ep.task()), "step": 0}
-            twin_t.append(await _timed(twin, twin_in, Context(env=env, roles=roles, max_steps=steps), steps))
+            twin_t.append(await _timed_cpu(twin, twin_in, Context(env=env, roles=roles, max_steps=steps), steps))
     return real_t, twin_t
 
 
-async def checkpoint_sizes(world: Any, episode: Any, steps: int, at: tuple[int, ...]) -> dict[int, int]:
-    """Serialised bytes of the checkpointed state when ``act`` has made ``n`` moves."""
+async def checkpoint_sizes(world: Any, episode: Any, steps: int, at: tuple[int, ...]) -> tuple[dict[int, int], int]:
+    """Serialised bytes of the checkpointed state when ``act`` has made ``n`` moves, and the bytes the
+    checkpointer stored over the episode (every channel version it wrote)."""
     saver = InMemorySaver()
     graph = build_graph().compile(store=InMemoryStore(), checkpointer=saver)
     env = world.env()
@@ -172,7 +182,8 @@ async def checkpoint_sizes(world: Any, episode: Any, steps: int, at: tuple[int, 
         step = snap.values.get("step")
         if step in at and step not in sizes and snap.next in (("observe",), ()):
             sizes[step] = len(saver.serde.dumps_typed(snap.values)[1])
-    return dict(sorted(sizes.items()))
+    stored = sum(len(blob[1]) for blob in saver.blobs.values())
+    return dict(sorted(sizes.items())), stored
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -190,14 +201,18 @@ def main(argv: list[str] | None = None) -> int:
         return 0
     episodes = world.episodes("r2r", "val_seen")[: args.episodes]
     real_t, twin_t = asyncio.run(overhead(world, episodes, args.steps, args.rounds))
-    r, t = statistics.median(real_t), statistics.median(twin_t)
     print(f"per step, median over {len(real_t)} episode runs of {args.steps} steps (text world, instant roles):")
-    print(f"  ProFocus graph {1000 * r:7.2f} ms   no-op twin {1000 * t:7.2f} ms   ratio {r / t:.2f}× (goal ≤ 2×)")
+    for i, what in enumerate(("wall", "CPU")):
+        r, t = statistics.median(x[i] for x in real_t), statistics.median(x[i] for x in twin_t)
+        print(
+            f"  {what:<4} ProFocus graph {1000 * r:7.2f} ms   no-op twin {1000 * t:7.2f} ms   ratio {r / t:.2f}× (goal ≤ 2×)"
+        )
     at = (5, 15, 30)
-    sizes = asyncio.run(checkpoint_sizes(world, episodes[0], max(at), at))
+    sizes, stored = asyncio.run(checkpoint_sizes(world, episodes[0], max(at), at))
     print("checkpointed state (serialised bytes) after n moves:")
     for n, b in sizes.items():
         print(f"  step {n:>2}: {b:>8,} bytes  ({b / n:,.0f} bytes per move)")
+    print(f"stored by the checkpointer over the {max(at)} moves: {stored:,} bytes ({stored / max(at):,.0f} per move)")
     return 0
 
 

@@ -33,6 +33,9 @@ class ActUpdate(TypedDict, total=False):
     done: bool
     stop_reason: str
     steps_log: list[dict[str, Any]]
+    calls: list[dict[str, Any]]
+    """This step's call records (``step_calls``), added to the episode's at its end."""
+    fallbacks: list[dict[str, Any]]
 
 
 def step_log(state: ProFocusState, decision: dict[str, Any]) -> dict[str, Any]:
@@ -75,6 +78,17 @@ def step_log(state: ProFocusState, decision: dict[str, Any]) -> dict[str, Any]:
     }
 
 
+def _records(state: ProFocusState) -> dict[str, list[dict[str, Any]]]:
+    """The step's call records and fallbacks, for the episode's lists (only the keys that have any)."""
+    step = state["step"]
+    out = {}
+    for key, staged in (("calls", "step_calls"), ("fallbacks", "step_fallbacks")):
+        items = [i for i in state.get(staged) or [] if i["step"] == step]
+        if items:
+            out[key] = items
+    return out
+
+
 def _summary(state: ProFocusState, ctx: Context, turn: float | None) -> StepSummary:
     objects = sorted(
         (ViewObject(**o) for o in state.get("objects") or ()),
@@ -100,12 +114,13 @@ async def act(state: ProFocusState, runtime: Runtime[Context]) -> ActUpdate:
     step = state["step"]
     decision = state.get("decision") or {"action": "stop", "target": None}
     log = step_log(state, decision)
+    records = _records(state)
     history = list(state.get("history") or [])
     if decision["action"] == "stop" or decision.get("target") is None:
         history.append(_summary(state, ctx, None).model_dump())
         reason = "no-candidates" if decision.get("forced") else "decided"
         notify(ctx.observer, "step_end", instr_id=state["instr_id"], step=step, log=log, env=env)
-        return {"done": True, "stop_reason": reason, "history": history, "steps_log": [log]}
+        return {"done": True, "stop_reason": reason, "history": history, "steps_log": [log], **records}
     path = KnownGraph.from_edges(state.get("known_edges") or []).path(state["viewpoint"], decision["target"])
     first = next((c for c in state.get("candidates") or [] if c["waypoint"] == path[1]), None)
     history.append(_summary(state, ctx, first["heading"] if first else None).model_dump())  # describes this waypoint
@@ -128,6 +143,7 @@ async def act(state: ProFocusState, runtime: Runtime[Context]) -> ActUpdate:
         "done": done,
         "stop_reason": "step-cap" if done else "",
         "steps_log": [log],
+        **records,
     }
 
 

@@ -15,7 +15,7 @@ from typing import Any, TypedDict
 from profocus_graph.hooks import notify
 from profocus_graph.search import KnownGraph, SearchError, SearchTree
 
-__all__ = ["bd_mcts", "BdMctsUpdate"]
+__all__ = ["bd_mcts", "abd_mcts", "BdMctsUpdate"]
 
 _CONTEXT_FIELDS = (
     "top_k",
@@ -33,7 +33,7 @@ class BdMctsUpdate(TypedDict):
     top_k: list[dict[str, Any]]
     """The picks, best first (:meth:`Pick.to_dict`)."""
     search_log: dict[str, Any]
-    fallbacks: list[dict[str, Any]]
+    step_fallbacks: list[dict[str, Any]]
     """One per neighbour that had no semantic value and got ``Context.default_value``."""
 
 
@@ -84,7 +84,7 @@ def bd_mcts(state: Mapping[str, Any], runtime: Any) -> BdMctsUpdate:
     update: BdMctsUpdate = {
         "tree": tree.to_dict(),
         "top_k": [p.to_dict() for p in picks],
-        "fallbacks": [_missing_value(step, vp, default) for vp in missing],
+        "step_fallbacks": [_missing_value(step, vp, default) for vp in missing],
         "search_log": {
             "step": tree.backprops,
             **expansion.to_dict(),
@@ -112,6 +112,12 @@ def bd_mcts(state: Mapping[str, Any], runtime: Any) -> BdMctsUpdate:
         labels=dict(state.get("labels") or {}),
     )
     return update
+
+
+async def abd_mcts(state: Mapping[str, Any], runtime: Any) -> BdMctsUpdate:
+    """:func:`bd_mcts` as the graph's node: the same pure step, run on the event loop (LangGraph would run a
+    sync node in a thread, a hand-off that costs more than the search)."""
+    return bd_mcts(state, runtime)
 
 
 def _tree_and_current(state: Mapping[str, Any]) -> tuple[SearchTree, str]:

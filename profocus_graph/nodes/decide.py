@@ -35,8 +35,8 @@ class DecideUpdate(TypedDict, total=False):
     """``{action, target, reason, named}`` (+ ``option``/``jump``/``fallback``/``forced`` when they apply)."""
     plan: str
     """MapGPT-style: the plan the decider wrote now, read back at the next step."""
-    calls: list[dict[str, Any]]
-    fallbacks: list[dict[str, Any]]
+    step_calls: list[dict[str, Any]]
+    step_fallbacks: list[dict[str, Any]]
 
 
 async def decision_candidates(state: ProFocusState, ctx: Context, store: Any) -> list[DecisionCandidate]:
@@ -98,7 +98,7 @@ async def decide(state: ProFocusState, runtime: Runtime[Context]) -> DecideUpdat
     cands = prep.input.candidates
     if not cands:
         stop = {"action": "stop", "target": None, "reason": "no candidate left to explore", "forced": True}
-        return {"decision": stop, "calls": [], "fallbacks": []}
+        return {"decision": stop, "step_calls": [], "step_fallbacks": []}
     decision, target, wrong, calls, fallbacks = await _ask(state, ctx, prep)
     for place in prep.lost:
         why = f"the kept view of {place} could not be read back from the store; shown without its image"
@@ -118,7 +118,7 @@ async def decide(state: ProFocusState, runtime: Runtime[Context]) -> DecideUpdat
         result["option"] = prep.options.get(result["target"])
         result["jump"] = result["target"] not in {c.waypoint for c in cands}
     notify(ctx.observer, "decision", instr_id=state["instr_id"], step=step, decision=decision, target=result["target"])
-    update: DecideUpdate = {"decision": result, "calls": calls, "fallbacks": fallbacks}
+    update: DecideUpdate = {"decision": result, "step_calls": calls, "step_fallbacks": fallbacks}
     if ctx.reasoning == "mapgpt":
         update["plan"] = str(getattr(decision, "plan", "") or "")
     return update

@@ -29,8 +29,8 @@ class DescribeUpdate(TypedDict):
     query_history: list[dict[str, Any]]
     """The one passive description, as H_query's only entry."""
     loop_end: Literal["passive"]
-    calls: list[dict[str, Any]]
-    fallbacks: list[dict[str, Any]]
+    step_calls: list[dict[str, Any]]
+    step_fallbacks: list[dict[str, Any]]
 
 
 def tiles(image: ViewImage, n: int) -> tuple[ViewImage, ...]:
@@ -82,6 +82,6 @@ async def describe(state: ProFocusState, runtime: Runtime[Context]) -> DescribeU
     return {
         "query_history": [qa.model_dump()],
         "loop_end": "passive",
-        "calls": asked.calls,
-        "fallbacks": asked.fallbacks,
+        "step_calls": asked.calls,
+        "step_fallbacks": asked.fallbacks,
     }

@@ -52,8 +52,8 @@ class DirectionsUpdate(TypedDict):
     """C_t in NavGPT's sense: the objects within range (:class:`ViewObject` dumps, relative headings)."""
     query_history: list[dict[str, Any]]
     """The caption answers, where captions were asked (so non-LLM deciders can read their objects)."""
-    calls: list[dict[str, Any]]
-    fallbacks: list[dict[str, Any]]
+    step_calls: list[dict[str, Any]]
+    step_fallbacks: list[dict[str, Any]]
 
 
 def _navgpt_text(obs: Observation) -> list[str] | None:
@@ -133,6 +133,6 @@ async def directions(state: ProFocusState, runtime: Runtime[Context]) -> Directi
         "viewpoint_summary": obs.summary,
         "objects": [o.model_dump() for o in objects],
         "query_history": [a.model_dump() for a in answers],
-        "calls": [c for a in asked for c in a.calls],
-        "fallbacks": [f for a in asked for f in a.fallbacks],
+        "step_calls": [c for a in asked for c in a.calls],
+        "step_fallbacks": [f for a in asked for f in a.fallbacks],
     }

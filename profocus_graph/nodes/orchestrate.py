@@ -33,8 +33,8 @@ class OrchestrateUpdate(TypedDict, total=False):
     """The next query ``{query, region, reason}`` for ``perceive``, or None when the loop ends."""
     loop_end: LoopEnd | None
     """Why the loop ended (None while it goes on)."""
-    calls: list[dict[str, Any]]
-    fallbacks: list[dict[str, Any]]
+    step_calls: list[dict[str, Any]]
+    step_fallbacks: list[dict[str, Any]]
     value_answer: dict[str, Any] | None
     """Semantic values asked alongside the check that ended the loop (``speculate="query+value"``)."""
 
@@ -84,8 +84,8 @@ class _Visit:
         out: OrchestrateUpdate = {
             "pending_query": pending,
             "loop_end": why,
-            "calls": self.calls,
-            "fallbacks": self.fallbacks,
+            "step_calls": self.calls,
+            "step_fallbacks": self.fallbacks,
         }
         if values is not None:
             out["value_answer"] = values

@@ -20,8 +20,8 @@ class PerceiveUpdate(TypedDict):
     query_history: list[dict[str, Any]]
     """H_query with this (q, a) appended."""
     pending_query: None
-    calls: list[dict[str, Any]]
-    fallbacks: list[dict[str, Any]]
+    step_calls: list[dict[str, Any]]
+    step_fallbacks: list[dict[str, Any]]
 
 
 async def perceive(state: ProFocusState, runtime: Runtime[Context]) -> PerceiveUpdate:
@@ -50,6 +50,6 @@ async def perceive(state: ProFocusState, runtime: Runtime[Context]) -> PerceiveU
     return {
         "query_history": [*(state.get("query_history") or []), qa.model_dump()],
         "pending_query": None,
-        "calls": asked.calls,
-        "fallbacks": asked.fallbacks,
+        "step_calls": asked.calls,
+        "step_fallbacks": asked.fallbacks,
     }

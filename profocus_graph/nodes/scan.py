@@ -33,6 +33,6 @@ async def scan(state: ProFocusState, runtime: Runtime[Context]) -> ScanUpdate:
     return {}
 
 
-def fan_out_views(state: ProFocusState, runtime: Runtime[Context]) -> list[Send]:
+async def fan_out_views(state: ProFocusState, runtime: Runtime[Context]) -> list[Send]:
     """One ``scan_view`` branch per view (eq. 1 runs the views in parallel)."""
     return [Send("scan_view", ViewBranch(step=state["step"], view_index=i)) for i in range(runtime.context.num_views)]

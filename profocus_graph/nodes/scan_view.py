@@ -17,8 +17,8 @@ __all__ = ["scan_view", "ScanViewUpdate"]
 class ScanViewUpdate(TypedDict):
     scans: list[dict[str, Any]]
     """This view's detections: ``{step, view_index, detections}`` (the reducer keeps the step's K)."""
-    calls: list[dict[str, Any]]
-    fallbacks: list[dict[str, Any]]
+    step_calls: list[dict[str, Any]]
+    step_fallbacks: list[dict[str, Any]]
 
 
 async def scan_view(branch: ViewBranch, runtime: Runtime[Context]) -> ScanViewUpdate:
@@ -32,6 +32,6 @@ async def scan_view(branch: ViewBranch, runtime: Runtime[Context]) -> ScanViewUp
     detections = [d.model_dump() for d in asked.output.detections]
     return {
         "scans": [{"step": step, "view_index": i, "detections": detections}],
-        "calls": asked.calls,
-        "fallbacks": asked.fallbacks,
+        "step_calls": asked.calls,
+        "step_fallbacks": asked.fallbacks,
     }

@@ -33,8 +33,8 @@ __all__ = ["value", "ValueUpdate", "new_waypoints", "value_input", "ask_values"]
 class ValueUpdate(TypedDict):
     values: dict[str, float]
     """V_sem of this step's new waypoints, each in [0, 1]."""
-    calls: list[dict[str, Any]]
-    fallbacks: list[dict[str, Any]]
+    step_calls: list[dict[str, Any]]
+    step_fallbacks: list[dict[str, Any]]
 
 
 def new_waypoints(state: ProFocusState) -> list[CandidateInfo]:
@@ -125,4 +125,4 @@ async def value(state: ProFocusState, runtime: Runtime[Context]) -> ValueUpdate:
         calls, fallbacks = asked.calls, asked.fallbacks + repaired
     labels = dict(state.get("labels") or {})
     notify(ctx.observer, "values", instr_id=state["instr_id"], step=step, values=dict(values), labels=labels)
-    return {"values": values, "calls": calls, "fallbacks": fallbacks}
+    return {"values": values, "step_calls": calls, "step_fallbacks": fallbacks}

@@ -58,6 +58,7 @@ prompt is checked when the roles are built against the variables its call provid
 
 from __future__ import annotations
 
+import asyncio
 import functools
 import typing
 from collections.abc import Callable, Iterable, Mapping, Sequence
@@ -377,7 +378,10 @@ class LLMRole(Role[Any, Any]):
         if prompt is None and self.text_stand_in is not None:
             return await self.text_stand_in.acall(input, config)
         record = CallRecord(role=self.role, call=self.call_name, model=self.caller.model_label, prompt_ref=prompt.ref)
-        msgs, encoded = self.messages(input)
+        if self._images(input):  # JPEG encoding off the event loop: the K scans encode in parallel, not in turn
+            msgs, encoded = await asyncio.to_thread(self.messages, input)
+        else:
+            msgs, encoded = self.messages(input)
         fb = (lambda reason: self._fallback(input, reason)) if self._fallback is not None else None
         out, record = await self.caller.acall(
             msgs,
