@@ -167,8 +167,7 @@ def eval_cmd(
 ) -> None:
     """Evaluate an agent on a dataset split (or every run of a --suite); print NE/SR/OSR/SPL/nDTW,
     write episodes.jsonl and submission.json. Running the same command again resumes."""
-    folders = {"views": views, "mattersim_data": mattersim_data, "mattersim_path": mattersim_path}
-    world = {"env": env, "data": data, **folders, "depth": depth}
+    world = _world(env, data, views, mattersim_data, mattersim_path, depth)
     if estimate:
         _estimate(agent, suite, world, dataset, split, limit, seed, models, set_, context, estimate_sample)
         return
@@ -210,6 +209,12 @@ def eval_cmd(
         force=force,
         run_opts=run_opts,
     )
+
+
+def _world(env: Any, data: Any, views: Any, mattersim_data: Any, mattersim_path: Any, depth: bool) -> dict[str, Any]:
+    """The world options of a command line, as one mapping."""
+    folders = {"views": views, "mattersim_data": mattersim_data, "mattersim_path": mattersim_path}
+    return {"env": env, "data": data, **folders, "depth": depth}
 
 
 def _estimate(
