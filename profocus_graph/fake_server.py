@@ -276,6 +276,9 @@ class FakeOpenAIServer:
     vary: bool = False
     """Identical requests get different replies, as from a sampling model (default: a reply depends on
     the seed and the request only)."""
+    by_order: bool = False
+    """A reply depends on the seed, the request's number and its schema, not on its text: two versions of a
+    prompt that make the same calls in the same order get the same replies (one trajectory, two prompts)."""
     prefix_cache: bool = True
     """Simulate the provider's prompt cache (:class:`PrefixCache`): cached tokens in each reply's usage."""
     cache_style: str = "openai"
@@ -498,7 +501,8 @@ class FakeOpenAIServer:
         if roll < self.p_429 + self.p_500:
             return 500, _error("The server had an error while processing your request.", "server_error", 500), "500"
         schema, tool = request_schema(body)
-        rng = random.Random(f"{self.seed}:value:{key}" + (f":{n}" if self.vary else ""))
+        basis = f"{n}:{_schema_name(body)}" if self.by_order else key
+        rng = random.Random(f"{self.seed}:value:{basis}" + (f":{n}" if self.vary and not self.by_order else ""))
         if schema is None:
             text, outcome = "ok: " + " ".join(rng.choice(("fake", "reply", "text")) for _ in range(3)), "text"
         else:

@@ -4,8 +4,10 @@ Episodes run with LLM roles over HTTP to the fake model server, whose simulated 
 per model, each request's longest prefix in common with the requests already answered (OpenAI's rule:
 ≥ 1,024 tokens, in steps of 128; or DeepSeek's 64-token units). The models are the paper's preset
 (``ds3-glm``: DeepSeek-V3 for the orchestrator and decider, GLM-4.5V for the perceiver and scanner), so the
-orchestrator and the decider share one cache as they would at the provider. Prints, per agent and call
-kind, input tokens and the share cached, and the orchestrator + decider total (goal ≥ 50 %).
+orchestrator and the decider share one cache as they would at the provider. The server's replies follow
+the order of the calls, not their text, so two prompt versions walk the same trajectory (compare them with
+``PROFOCUS_PROMPTS_DIR``). Prints, per agent and call kind, input tokens and the share cached, and the
+orchestrator + decider total (goal ≥ 50 %).
 
     PROFOCUS_DATA=../shared/data .venv/bin/python evals/perf/bench_prompt_cache.py [--world mp3d] [--episodes 3] [--steps 8]
 """
@@ -37,7 +39,7 @@ AGENTS = ("profocus", "profocus-no-bdmcts", "profocus-no-pp", "navgpt", "mapgpt"
 async def shares(world, episodes, agent: str, style: str, steps: int, prompts: str | None) -> dict[str, list[int]]:
     fixed = {"action": "move", "sufficient": False, "query": "Is there a doorway on this side?"}
     out: dict[str, list[int]] = defaultdict(lambda: [0, 0, 0])
-    with FakeOpenAIServer(fixed=fixed, cache_style=style) as srv:
+    with FakeOpenAIServer(fixed=fixed, cache_style=style, by_order=True) as srv:
         models = fake_models(load_models_config(preset="ds3-glm"), srv.url)
         a = make_agent(agent, models=models, max_steps=steps, max_queries=2)
         for ep in episodes:

@@ -340,3 +340,30 @@ def test_a_random_decision_always_names_one_of_the_listed_labels():
     schema = Decision.model_json_schema()
     picks = [random_value(schema, _random.Random(i), labels=["W1", "W2"], fixed={"action": "move"}) for i in range(40)]
     assert all(p["action"] == "move" and p["waypoint"] in ("W1", "W2") for p in picks)
+
+
+def test_replies_by_order_do_not_depend_on_the_prompt_text():
+    def ask(srv, text):
+        import json as _json
+        import urllib.request as _req
+
+        body = {
+            "model": "m",
+            "messages": [{"role": "user", "content": text}],
+            "response_format": {
+                "type": "json_schema",
+                "json_schema": {
+                    "name": "S",
+                    "schema": {"type": "object", "properties": {"x": {"type": "number"}}, "required": ["x"]},
+                },
+            },
+        }
+        req = _req.Request(
+            srv.url + "/chat/completions", data=_json.dumps(body).encode(), headers={"content-type": "application/json"}
+        )
+        return _json.loads(_req.urlopen(req, timeout=10).read())["choices"][0]["message"]["content"]
+
+    with FakeOpenAIServer(by_order=True) as a, FakeOpenAIServer(by_order=True) as b:
+        assert [ask(a, "one"), ask(a, "two")] == [ask(b, "uno"), ask(b, "dos")]
+    with FakeOpenAIServer() as c:
+        assert ask(c, "one") != ask(c, "uno") or ask(c, "two") != ask(c, "dos")
