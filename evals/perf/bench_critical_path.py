@@ -6,7 +6,9 @@ the scans, crops and prompts are what a real run sends. The server is told to ke
 (``sufficient: false``, a non-null ``query``) up to ``--queries`` per step and the decider to keep moving.
 Per step it reports: model requests, sequential round trips (read from the calls' timestamps: calls that
 overlap in time count once), wall time, and the overhead beyond round trips × latency (the time that is
-not the models'), with the speculative modes' discarded calls and tokens.
+not the models'), with the speculative modes' discarded calls and tokens, and this process's CPU time per
+step (the client's own work: on a loaded machine the overhead is mostly waiting for a core, and the CPU
+time is what the overhead would be on an idle one, at most).
 
     .venv/bin/python evals/perf/bench_critical_path.py [--latency 0.3] [--queries 1 2] [--episodes 2] [--steps 3]
 """
@@ -49,7 +51,7 @@ CONFIGS: list[tuple[str, str, dict]] = [
 ]
 HEADER = (
     f"{'agent':<19} {'mode':<34} {'calls':>6} {'trips':>6} {'wall s':>7} {'model s':>8} {'overhead':>9} "
-    f"{'%':>6} {'discarded':>9} {'disc.tok':>8}"
+    f"{'%':>6} {'CPU s':>6} {'discarded':>9} {'disc.tok':>8}"
 )
 
 
@@ -85,12 +87,15 @@ def server_stats(url: str) -> dict:
 async def measure(world, episodes, models, agent: str, settings: dict, steps: int, queries: int) -> dict:
     a = make_agent(agent, models=models, max_steps=steps, max_queries=queries, **settings)
     records = []
+    c0 = time.process_time()
     for ep in episodes:
         records.append(await run_episode(world, a, ep))
+    cpu = time.process_time() - c0
     errors = [r["error"] for r in records if r.get("error")]
     if errors:
         raise SystemExit(f"{agent} {settings}: {errors[0]}")
-    return profile(records).__dict__
+    p = profile(records)
+    return {**p.__dict__, "cpu": cpu / max(1.0, p.steps * p.episodes)}
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -123,7 +128,7 @@ def main(argv: list[str] | None = None) -> int:
                 over = p["seconds"] - model_s
                 print(
                     f"{agent:<19} {mode:<34} {p['calls']:>6.1f} {p['round_trips']:>6.2f} {p['seconds']:>7.3f} "
-                    f"{model_s:>8.3f} {over:>9.3f} {100 * over / model_s if model_s else 0:>5.1f}% "
+                    f"{model_s:>8.3f} {over:>9.3f} {100 * over / model_s if model_s else 0:>5.1f}% {p['cpu']:>6.3f} "
                     f"{p['discarded_calls']:>9.2f} {p['discarded_tokens']:>8.0f}",
                     flush=True,
                 )
