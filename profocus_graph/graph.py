@@ -74,7 +74,9 @@ async def after_observe(
     return {"navgpt": "directions", "mapgpt": "places"}.get(runtime.context.reasoning, "scan")
 
 
-async def after_semantic_map(state: ProFocusState, runtime: Runtime[Context]) -> Literal["orchestrate", "describe", "value"]:
+async def after_semantic_map(
+    state: ProFocusState, runtime: Runtime[Context]
+) -> Literal["orchestrate", "describe", "value"]:
     """Proactive perception (the query loop), passive (w/o PP), or none (V_sem from C_t alone)."""
     return {"proactive": "orchestrate", "passive": "describe"}.get(runtime.context.perception, "value")
 
