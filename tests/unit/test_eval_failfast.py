@@ -105,17 +105,17 @@ def test_a_folder_made_with_other_models_or_prompts_is_refused_unless_forced(dat
         assert invoke(base).exit_code == 0
         summary = json.loads((out / "summary.json").read_text())
         assert summary["provenance"]["models"]["decider"]["base_url"] == srv.url
-        assert any(p.startswith("decider/decide@2#") for p in summary["provenance"]["prompts"])
+        assert any(p.startswith("decider/decide@3#") for p in summary["provenance"]["prompts"])
         res = invoke([*base, "--set", "*.temperature=0.7"])
         assert res.exit_code == 2
         assert "models.decider.temperature: 0.0 → 0.7" in " ".join(res.output.split())
         edited = tmp_path / "prompts" / "decider"
         edited.mkdir(parents=True)
-        src = Path(__file__).resolve().parents[2] / "prompts" / "decider" / "decide.v2.jinja"
-        (edited / "decide.v2.jinja").write_text(src.read_text() + "\nBe brief.\n")
+        src = Path(__file__).resolve().parents[2] / "prompts" / "decider" / "decide.v3.jinja"
+        (edited / "decide.v3.jinja").write_text(src.read_text() + "\nBe brief.\n")
         monkeypatch.setenv("PROFOCUS_PROMPTS_DIR", str(tmp_path / "prompts"))
         res = invoke(base)
-        assert res.exit_code == 2 and "prompts: -decider/decide@2#" in res.output and "+decider/decide@2#" in res.output
+        assert res.exit_code == 2 and "prompts: -decider/decide@3#" in res.output and "+decider/decide@3#" in res.output
         res = invoke([*base, "--force"])
         assert res.exit_code == 0, res.output
     recs = [json.loads(line) for line in (out / "episodes.jsonl").read_text().splitlines()]

@@ -210,15 +210,15 @@ def test_navgpt_reply_may_name_an_explored_viewpoint_beyond_the_candidates(lib):
 def test_override_prompt_with_fewer_variables_gets_only_those(tmp_path):
     d = tmp_path / "decider"
     d.mkdir()
-    (d / "decide.v2.jinja").write_text(
-        "---\nid: decider/decide\nversion: 2\ndescription: short\nvariables: [instruction, candidates]\n"
+    (d / "decide.v3.jinja").write_text(
+        "---\nid: decider/decide\nversion: 3\ndescription: short\nvariables: [instruction, candidates]\n"
         "output: Decision\n---\n{# system #}\nChoose.\n{# human #}\n{{ instruction }}\n{{ candidates }}\n"
     )
     lib = PromptLibrary(override_dir=tmp_path)
     chats = scripted(decider=['{"action": "stop"}'])
     roles = roles_with(lib, chats)
     _, rec = run(roles["decider"].acall(inputs()["decider"]))
-    assert rec.prompt_ref.startswith("decider/decide@2#")
+    assert rec.prompt_ref.startswith("decider/decide@3#")
     pinned = roles_with(lib, scripted(decider=['{"action": "stop"}']), prompt_keys={"decider": "decider/decide@1"})
     _, rec1 = run(pinned["decider"].acall(inputs()["decider"]))
     assert rec1.prompt_ref.startswith("decider/decide@1#")
