@@ -81,6 +81,7 @@ def instant_roles() -> dict[str, Any]:
         "perceiver": lambda i: Perception(answer="a door"),
         "describe": lambda i: Perception(answer="a room"),
         "decider": decide,
+        "all_candidates_decider": decide,
         "navgpt_decider": decide,
         "mapgpt_decider": decide,
     }
