@@ -191,6 +191,10 @@ class Detection(_Frozen):
     """(x1, y1, x2, y2) in the view's pixels; None in text-only worlds."""
     heading: float | None = None
     """Degrees relative to the agent, when the detector knows it without a box (text worlds)."""
+    elevation: float | None = Field(
+        default=None, description="degrees above the horizon, for text worlds only; image detectors leave empty"
+    )
+    """Degrees above (+) or below (−) the horizon, when the detector knows it without a box (text worlds)."""
     distance: float | None = None
     attributes: tuple[str, ...] = ()
 
@@ -217,6 +221,8 @@ class OrchestratorInput(_Frozen):
     query_history: tuple[QueryAnswer, ...] = ()
     step: int = 0
     max_queries: int = 3
+    room: str | None = None
+    """The room the environment says the agent is in now (synthetic houses); None when it does not know."""
 
 
 class VisualQuery(_Frozen):
@@ -251,6 +257,8 @@ class ValueInput(_Frozen):
     objects: tuple[ViewObject, ...] = ()
     trajectory: tuple[StepSummary, ...] = ()
     step: int = 0
+    room: str | None = None
+    """The room the environment says the agent is in now; None when it does not know."""
 
 
 class SemanticValues(_Frozen):
@@ -291,6 +299,8 @@ class DecisionCandidate(_Frozen):
     """Degrees relative to the agent's heading for adjacent candidates; None when not in view."""
     distance: float
     """Metres along known edges from the current viewpoint."""
+    elevation: float | None = None
+    """Degrees up (+) or down (−) to an adjacent candidate (stairs); None when not adjacent."""
     semantic_value: float | None = None
     path_value: float | None = None
     score: float | None = None
@@ -319,6 +329,8 @@ class DecideInput(_Frozen):
     """Images for the decision (MapGPT-style baseline: all K views); empty for ProFocus."""
     note: str = ""
     """Feedback for a repair turn (e.g. the previous reply named a waypoint that is not a candidate)."""
+    room: str | None = None
+    """The room the environment says the agent is in now; None when it does not know."""
 
 
 class NavGPTInput(DecideInput):

@@ -136,9 +136,14 @@ def test_template_variables_equal_declared_variables_in_both_directions(path):
     assert not declared - used, f"{path}: declared variables the template never uses {sorted(declared - used)}"
 
 
-def _field_names(model: type[BaseModel]) -> set[str]:
-    """Field names of a model and of the models nested in its fields (except fields models leave empty)."""
-    names = set(model.model_fields)
+def _field_names(model: type[BaseModel], *, nested: bool = False) -> set[str]:
+    """Field names of a model and of the models nested in its fields (except fields models leave empty:
+    their contents, and — in a nested model — the optional field itself, which a model may leave out)."""
+    names = {
+        n
+        for n, f in model.model_fields.items()
+        if not (nested and "leave empty" in (f.description or "") and not f.is_required())
+    }
     for f in model.model_fields.values():
         if "leave empty" in (f.description or ""):
             continue
@@ -146,7 +151,7 @@ def _field_names(model: type[BaseModel]) -> set[str]:
         while stack:
             t = stack.pop()
             if isinstance(t, type) and issubclass(t, BaseModel):
-                names |= _field_names(t)
+                names |= _field_names(t, nested=True)
             stack.extend(typing.get_args(t))
     return names
 

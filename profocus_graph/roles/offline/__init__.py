@@ -11,7 +11,8 @@ key                 class                          call
 ``query``           :class:`OfflineQuery`          eq. 4: one visual query + focus region, or none
 ``sufficiency``     :class:`OfflineSufficiency`    eq. 6
 ``value``           :class:`OfflineValue`          eq. 7: V_sem of every new waypoint
-``perceiver``       :class:`OfflinePerceiver`      eq. 5: colour from the crop's pixels
+``perceiver``       :class:`OfflinePerceiver`      eq. 5: colour from the crop's pixels; object queries
+                                                   from the annotations (text worlds)
 ``describe``        :class:`OfflineDescriber`      w/o PP: passive panorama description
 ``decider``         :class:`OfflineDecider`        eq. 13 over the BD-MCTS top-k
 ``all_candidates_   the same decider               w/o BD-MCTS: over every discovered waypoint
@@ -19,17 +20,27 @@ decider``
 ``navgpt_decider``  ``OfflineDecider("navgpt")``   adjacent candidates, values of its own
 ``mapgpt_decider``  ``OfflineDecider("mapgpt")``   every node seen, semantic values
 ==================  ============================  ===============================================
+
+Every knob they have is a field of one frozen settings object, :class:`OfflineSettings`
+(:mod:`.settings`); the modules hold the logic: :mod:`.instructions` (route clauses),
+:mod:`.goal` (the target of an object search), :mod:`.grounding` (matches, rooms, progress),
+:mod:`.situation` (the reading every role shares), :mod:`.semantic_value` and :mod:`.search`
+(the value of a direction), :mod:`.decider` (stop, then rank).
 """
 
 from __future__ import annotations
 
+from typing import Any
+
 from langchain_core.runnables import Runnable
 
 from profocus_graph.roles.offline.decider import OfflineDecider
+from profocus_graph.roles.offline.goal import parse_goal
 from profocus_graph.roles.offline.instructions import parse_instruction
 from profocus_graph.roles.offline.orchestrator import OfflineQuery, OfflineSufficiency, OfflineValue
-from profocus_graph.roles.offline.perceiver import DESCRIBE_MAX_PIXELS, OfflineDescriber, OfflinePerceiver
+from profocus_graph.roles.offline.perceiver import OfflineDescriber, OfflinePerceiver
 from profocus_graph.roles.offline.scanner import OfflineScanner
+from profocus_graph.roles.offline.settings import DEFAULT, OfflineSettings
 
 __all__ = [
     "OfflineScanner",
@@ -41,6 +52,9 @@ __all__ = [
     "OfflineDecider",
     "offline_roles",
     "parse_instruction",
+    "parse_goal",
+    "OfflineSettings",
+    "DEFAULT",
     "ROLE_KEYS",
 ]
 
@@ -58,44 +72,23 @@ ROLE_KEYS = (
 )
 
 
-def offline_roles(
-    *,
-    captions: bool = True,
-    describe_max_pixels: int = DESCRIBE_MAX_PIXELS,
-    margin: float = 0.05,
-    overrun: float = 1.5,
-    promising: float = 0.0,
-    revisit: float = 0.3,
-    length_prior: float | None = 5.0,
-    length_shrink: float = 0.4,
-) -> dict[str, Runnable]:
-    """Every offline role, by the key the graph looks it up with.
+def offline_roles(settings: OfflineSettings | None = None, **changes: Any) -> dict[str, Runnable]:
+    """Every offline role, by the key the graph looks it up with, all reading one settings object.
 
-    ``captions``: the scanner also reports caption nouns in text worlds. ``describe_max_pixels``:
-    the passive describer's pixel budget. ``margin``, ``overrun``, ``promising``, ``revisit``: the
-    decider's tie-break margin, allowed overrun in moves past the instruction's expected length,
-    value below which a candidate is not worth going on for, and penalty for a visited waypoint
-    (see :mod:`.decider`).
+    ``settings`` defaults to :data:`~.settings.DEFAULT` (tuned on the training splits); ``changes``
+    override its fields by name (``offline_roles(margin=0.1)``); an unknown name or a bad value
+    raises ``ValueError``.
     """
-    if describe_max_pixels < 1:
-        raise ValueError(f"offline_roles: describe_max_pixels must be ≥ 1, got {describe_max_pixels}")
-    dec = dict(
-        margin=margin,
-        overrun=overrun,
-        promising=promising,
-        revisit=revisit,
-        length_prior=length_prior,
-        length_shrink=length_shrink,
-    )
+    s = (settings or DEFAULT).with_(**changes) if changes else (settings or DEFAULT)
     return {
-        "scanner": OfflineScanner(captions=captions),
-        "query": OfflineQuery(),
-        "sufficiency": OfflineSufficiency(),
-        "value": OfflineValue(),
-        "perceiver": OfflinePerceiver(),
-        "describe": OfflineDescriber(max_pixels=describe_max_pixels),
-        "decider": OfflineDecider(style="profocus", **dec),
-        "all_candidates_decider": OfflineDecider(style="profocus", **dec),
-        "navgpt_decider": OfflineDecider(style="navgpt", **dec),
-        "mapgpt_decider": OfflineDecider(style="mapgpt", **dec),
+        "scanner": OfflineScanner(settings=s),
+        "query": OfflineQuery(settings=s),
+        "sufficiency": OfflineSufficiency(settings=s),
+        "value": OfflineValue(settings=s),
+        "perceiver": OfflinePerceiver(settings=s),
+        "describe": OfflineDescriber(settings=s),
+        "decider": OfflineDecider(style="profocus", settings=s),
+        "all_candidates_decider": OfflineDecider(style="profocus", settings=s),
+        "navgpt_decider": OfflineDecider(style="navgpt", settings=s),
+        "mapgpt_decider": OfflineDecider(style="mapgpt", settings=s),
     }

@@ -5,22 +5,26 @@ map, structured trajectory, perception answers), shared by the offline orchestra
 they agree on where the agent is in the instruction.
 
 **Progress** (:func:`track_progress`). The agent walks through the clauses in order. Each move
-spends one unit of the current clause's :func:`~.instructions.clause_budget` (a turn-only clause
-takes half a move, so the rest of that move goes to the next clause), and evidence ends a clause
-early: a turn clause ends with a move that turns its way (within 50°); a clause that goes *to* or
-*into* a landmark ends when the landmark is reached (an object within :data:`REACHED` metres, or
-the agent in that room); an *exit* clause ends when the agent is out of that room. The pointer
-never moves back.
+spends one unit of the current clause's :func:`~.instructions.clause_budget` (a done turn clause
+takes ``turn_share`` of a move, so the rest of that move goes to the next clause), and evidence
+ends a clause early: a turn clause ends with a move that turns its way (within ``turn_match``
+degrees); a clause that goes *to* or *into* a landmark ends when the landmark is reached (an object
+within ``reached`` metres, or the agent in that room — the room it is in *now* counts, so *enter the
+kitchen* is done on entering it); an *exit* clause ends when the agent is out of that room. The
+pointer never moves back. (Knobs: :class:`~.settings.OfflineSettings`.)
 
-**Landmark matches** (:func:`match`). Same canonical category 1.0, a related one 0.5
-(:data:`~.vocabulary.RELATED`); then each attribute the instruction gives multiplies by 1.0 when
-the object is known to have it, 0.15 when the object is known to have another value of that kind,
-0.6 when unknown — so an unperceived chair is a fair match for "the blue chair", a perceived red
-one a poor match.
+**Landmark matches** (:func:`match`). Same canonical category 1.0, a related one
+``match_related`` (:data:`~.vocabulary.RELATED`); then each attribute the instruction gives
+multiplies by 1.0 when the object is known to have it, ``match_wrong_attribute`` when the object is
+known to have another value of that kind, ``match_unknown_attribute`` when unknown — so an
+unperceived chair is a fair match for "the blue chair", a perceived red one a poor match. Two
+thresholds read these numbers: ``match_confirmed`` (every named attribute perceived) and
+``match_plausible`` (the category, attributes not contradicted).
 
-**Rooms** (:func:`room_evidence`). A room is where the agent is when the environment says so
-(``StepSummary.room``), or when room nouns of captions name it in at least three of the eight
-45° sectors around the agent.
+**Rooms** (:func:`room_evidence`). A room is where the agent is when the environment says so (the
+role input's ``room``, else ``StepSummary.room``), or when room nouns of captions name it in at
+least ``room_sectors`` of the eight 45° sectors around the agent, or — failing both — when at least
+``room_objects`` objects typical of it (:data:`~.vocabulary.ROOM_OBJECTS`) are within ``reached`` m.
 """
 
 from __future__ import annotations
@@ -32,10 +36,10 @@ from dataclasses import dataclass
 from profocus_graph.contracts import QueryAnswer, StepSummary, ViewObject
 from profocus_graph.perception.geometry import wrap_deg
 from profocus_graph.roles.offline.instructions import DIRECTION_HEADINGS, Clause, Landmark, ParsedInstruction
-from profocus_graph.roles.offline.vocabulary import COLOURS, MATERIALS, RELATED, canonical, is_room
+from profocus_graph.roles.offline.settings import DEFAULT, OfflineSettings
+from profocus_graph.roles.offline.vocabulary import COLOURS, MATERIALS, RELATED, ROOM_OBJECTS, canonical, is_room
 
 __all__ = [
-    "REACHED",
     "Progress",
     "Evidence",
     "match",
@@ -47,12 +51,8 @@ __all__ = [
     "target_reached",
     "in_room",
     "target_room",
+    "room_match",
 ]
-
-REACHED = 2.5
-"""Metres within which a landmark counts as reached (R2R success is 3 m)."""
-TURN_MATCH = 50.0
-ROOM_SECTORS = 3
 
 
 @dataclass(frozen=True, slots=True)
@@ -75,7 +75,15 @@ def _attr_values(obj: ViewObject) -> tuple[set[str], set[str]]:
     return colours, materials
 
 
-def match(landmark: Landmark, obj: ViewObject) -> float:
+def _attribute_factor(wanted: str | None, known: set[str], s: OfflineSettings) -> float:
+    if not wanted:
+        return 1.0
+    if wanted in known:
+        return 1.0
+    return s.match_wrong_attribute if known else s.match_unknown_attribute
+
+
+def match(landmark: Landmark, obj: ViewObject, settings: OfflineSettings = DEFAULT) -> float:
     """How well ``obj`` is ``landmark``, in [0, 1] (see module doc)."""
     cat = canonical(obj.name)
     if cat is None:
@@ -83,24 +91,29 @@ def match(landmark: Landmark, obj: ViewObject) -> float:
     if cat == landmark.category:
         m = 1.0
     elif cat in RELATED.get(landmark.category, ()):
-        m = 0.5
+        m = settings.match_related
     else:
         return 0.0
     colours, materials = _attr_values(obj)
-    if landmark.colour:
-        m *= 1.0 if landmark.colour in colours else 0.15 if colours else 0.6
-    if landmark.material:
-        m *= 1.0 if landmark.material in materials else 0.15 if materials else 0.6
-    return m
+    return (
+        m
+        * _attribute_factor(landmark.colour, colours, settings)
+        * _attribute_factor(landmark.material, materials, settings)
+    )
 
 
-def _with_answers(objects: Iterable[ViewObject], answers: Iterable[QueryAnswer]) -> tuple[ViewObject, ...]:
-    """The map's objects, with attributes perceived in answers merged onto them (same name, ±15°)."""
+def _with_answers(
+    objects: Iterable[ViewObject], answers: Iterable[QueryAnswer], s: OfflineSettings = DEFAULT
+) -> tuple[ViewObject, ...]:
+    """The map's objects, with attributes perceived in answers merged onto them (same name, within
+    ``attribute_heading`` degrees), and the answers' other objects added."""
     answered = [o for a in answers for o in a.objects]
     out = []
     for o in objects:
         extra = [
-            a for a in answered if a.name == o.name and abs(wrap_deg(a.heading - o.heading)) <= 15.0 and a.attributes
+            a
+            for a in answered
+            if a.name == o.name and abs(wrap_deg(a.heading - o.heading)) <= s.attribute_heading and a.attributes
         ]
         if extra and not o.attributes:
             o = o.model_copy(
@@ -115,24 +128,47 @@ def _with_answers(objects: Iterable[ViewObject], answers: Iterable[QueryAnswer])
     return tuple(out)
 
 
-def room_evidence(objects: Iterable[ViewObject], room: str | None = None) -> str | None:
-    """The room the agent is in (canonical), from the environment's label or the caption rooms."""
+def room_evidence(
+    objects: Iterable[ViewObject], room: str | None = None, settings: OfflineSettings = DEFAULT
+) -> str | None:
+    """The room the agent is in (canonical): the environment's label, the caption rooms, or its furniture."""
     if room:
         return canonical(room) or room.lower()
+    objects = tuple(objects)
     sectors: dict[str, set[int]] = {}
     for o in objects:
         cat = canonical(o.name)
         if cat is not None and is_room(cat):
             sectors.setdefault(cat, set()).add(int(((o.heading + 180.0) % 360.0) // 45.0))
-    best = sorted(((len(s), c) for c, s in sectors.items() if len(s) >= ROOM_SECTORS), reverse=True)
+    best = sorted(((len(v), c) for c, v in sectors.items() if len(v) >= settings.room_sectors), reverse=True)
+    if best:
+        return best[0][1]
+    return _room_from_furniture(objects, settings)
+
+
+def _room_from_furniture(objects: tuple[ViewObject, ...], s: OfflineSettings) -> str | None:
+    """The room at least ``room_objects`` distinct nearby object categories are typical of (0: off)."""
+    if s.room_objects <= 0:
+        return None
+    votes: dict[str, set[str]] = {}
+    for o in objects:
+        cat = canonical(o.name)
+        if cat is None or o.distance is None or o.distance > s.reached:
+            continue
+        for r in ROOM_OBJECTS.get(cat, ()):
+            votes.setdefault(r, set()).add(cat)
+    best = sorted(((len(v), r) for r, v in votes.items() if len(v) >= s.room_objects), key=lambda x: (-x[0], x[1]))
     return best[0][1] if best else None
 
 
 def evidence_of(
-    objects: Iterable[ViewObject], answers: Iterable[QueryAnswer] = (), room: str | None = None
+    objects: Iterable[ViewObject],
+    answers: Iterable[QueryAnswer] = (),
+    room: str | None = None,
+    settings: OfflineSettings = DEFAULT,
 ) -> Evidence:
-    objs = _with_answers(objects, answers)
-    return Evidence(objects=objs, room=room_evidence(objs, room))
+    objs = _with_answers(objects, answers, settings)
+    return Evidence(objects=objs, room=room_evidence(objs, room, settings))
 
 
 def in_room(lm: Landmark, ev: Evidence) -> bool:
@@ -162,37 +198,43 @@ def target_room(parsed: ParsedInstruction) -> Landmark | None:
     return None
 
 
-def target_reached(lm: Landmark, ev: Evidence, *, within: float = REACHED) -> float:
-    """How surely the agent stands at ``lm`` now: best match among objects within ``within`` m, or 1 in its room.
+def target_reached(lm: Landmark, ev: Evidence, settings: OfflineSettings = DEFAULT) -> float:
+    """How surely the agent stands at ``lm`` now: best match among objects within ``reached`` m, or 1 in its room.
 
-    A room word qualifying the landmark (*the bathroom door*) must be seen too: the agent is in
-    that room, or the room is named within 45° of the object.
+    A room word qualifying the landmark (*the bathroom door*) must be seen too — the agent is in
+    that room, or the room is named within ``qualifier_heading`` of the object — else the match
+    is scaled by ``qualifier_missing``.
     """
+    s = settings
     if lm.room:
         return 1.0 if _in_room(lm, ev) else 0.0
     best = 0.0
     for o in ev.objects:
-        if o.distance is not None and o.distance <= within:
-            m = match(lm, o)
-            if m > best and lm.qualifiers and not _qualified(lm, o, ev):
-                m *= 0.5
+        if o.distance is not None and o.distance <= s.reached:
+            m = match(lm, o, s)
+            if m > best and lm.qualifiers and not _qualified(lm, o, ev, s):
+                m *= s.qualifier_missing
             best = max(best, m)
     return best
 
 
-def _qualified(lm: Landmark, obj: ViewObject, ev: Evidence) -> bool:
+def _qualified(lm: Landmark, obj: ViewObject, ev: Evidence, s: OfflineSettings) -> bool:
     for q in lm.qualifiers:
         if ev.room == q:
             return True
-        if any(canonical(o.name) == q and abs(wrap_deg(o.heading - obj.heading)) <= 45.0 for o in ev.objects):
+        if any(
+            canonical(o.name) == q and abs(wrap_deg(o.heading - obj.heading)) <= s.qualifier_heading for o in ev.objects
+        ):
             return True
     return False
 
 
-def _clause_done(clause: Clause, ev: Evidence, turn: float | None, entered_room: str | None) -> bool:
+def _clause_done(
+    clause: Clause, ev: Evidence, turn: float | None, entered_room: str | None, s: OfflineSettings
+) -> bool:
     if clause.direction and not clause.motion and turn is not None:
         want = DIRECTION_HEADINGS[clause.direction]
-        if abs(wrap_deg(turn - want)) <= TURN_MATCH:
+        if abs(wrap_deg(turn - want)) <= s.turn_match:
             return True
     if clause.relation == "exit":
         rooms = [lm for lm in clause.landmarks if lm.room]
@@ -200,7 +242,7 @@ def _clause_done(clause: Clause, ev: Evidence, turn: float | None, entered_room:
             return True
     if clause.relation in ("enter", "at", "towards") and clause.motion:
         for lm in clause.targets:
-            if target_reached(lm, ev) >= 0.6:
+            if target_reached(lm, ev, s) >= s.match_plausible:
                 return True
     return False
 
@@ -228,10 +270,25 @@ class Progress:
         return self.clause > self.final_index
 
 
-def _summaries(trajectory: Sequence[StepSummary], step: int) -> tuple[list[StepSummary], StepSummary | None]:
-    past = sorted((s for s in trajectory if s.step < step), key=lambda s: s.step)
-    current = next((s for s in trajectory if s.step == step), None)
-    return past, current
+def _skip_zero(clauses: Sequence[Clause], p: int) -> int:
+    """The first clause from ``p`` on that takes moves or stops."""
+    while p < len(clauses) and clauses[p].budget <= 0 and not clauses[p].stop:
+        p += 1
+    return p
+
+
+def _spend(clauses: Sequence[Clause], ptr: int, spent: float, remaining: float) -> tuple[int, float]:
+    """Spend ``remaining`` of a move on the clauses from ``ptr`` (the stop clause takes none)."""
+    while remaining > 1e-9 and ptr < len(clauses):
+        c = clauses[ptr]
+        if c.budget <= 0:
+            break  # the stop clause: stay in it
+        take = min(remaining, c.budget - spent)
+        spent += take
+        remaining -= take
+        if spent >= c.budget - 1e-9:
+            ptr, spent = _skip_zero(clauses, ptr + 1), 0.0
+    return ptr, spent
 
 
 def track_progress(
@@ -239,79 +296,68 @@ def track_progress(
     trajectory: Sequence[StepSummary],
     step: int,
     current: Evidence,
+    settings: OfflineSettings = DEFAULT,
 ) -> Progress:
     """The current clause after ``step`` moves (see module doc)."""
+    s = settings
     clauses = parsed.clauses
     n = len(clauses)
     final = max((c.index for c in clauses if c.budget > 0), default=-1)
-    ptr, spent = 0, 0.0
-    past, _ = _summaries(trajectory, step)
+    ptr, spent = _skip_zero(clauses, 0), 0.0
+    past = sorted((x for x in trajectory if x.step < step), key=lambda x: x.step)
     first_room: str | None = None
-
-    def skip_zero(p: int) -> int:
-        while p < n and clauses[p].budget <= 0 and not clauses[p].stop:
-            p += 1
-        return p
-
-    ptr = skip_zero(ptr)
-    for s in past:
-        ev = evidence_of(s.objects, (), s.room)
+    for summary in past:
+        ev = evidence_of(summary.objects, (), summary.room, s)
         first_room = first_room or ev.room
-        if ptr < n and _clause_done(clauses[ptr], ev, None, first_room):
-            ptr, spent = skip_zero(ptr + 1), 0.0
-        # the move leaving s
-        remaining = 1.0
-        if ptr < n and _clause_done(clauses[ptr], ev, s.turn, first_room):
-            ptr, spent = skip_zero(ptr + 1), 0.0
-            remaining = 0.5  # the turn took half of this move; the rest walks on
-        while remaining > 1e-9 and ptr < n:
-            c = clauses[ptr]
-            if c.budget <= 0:
-                break  # the stop clause: stay in it
-            take = min(remaining, c.budget - spent)
-            spent += take
-            remaining -= take
-            if spent >= c.budget - 1e-9:
-                ptr, spent = skip_zero(ptr + 1), 0.0
+        if ptr < n and _clause_done(clauses[ptr], ev, None, first_room, s):
+            ptr, spent = _skip_zero(clauses, ptr + 1), 0.0
+        remaining = 1.0  # the move leaving this waypoint
+        if ptr < n and _clause_done(clauses[ptr], ev, summary.turn, first_room, s):
+            ptr, spent = _skip_zero(clauses, ptr + 1), 0.0
+            remaining = 1.0 - s.turn_share  # the turn took part of this move; the rest walks on
+        ptr, spent = _spend(clauses, ptr, spent, remaining)
         if ptr >= n:
             break
-    if ptr < n and _clause_done(clauses[ptr], current, None, first_room or current.room):
-        ptr, spent = skip_zero(ptr + 1), 0.0
+    if ptr < n and _clause_done(clauses[ptr], current, None, first_room or current.room, s):
+        ptr, spent = _skip_zero(clauses, ptr + 1), 0.0
     return Progress(clause=ptr, spent=spent, moves=step, n_clauses=n, final_index=final)
 
 
-def direction_fit(heading: float, direction: str | None) -> float:
+def direction_fit(heading: float, direction: str | None, settings: OfflineSettings = DEFAULT) -> float:
     """How well a relative heading (degrees) fits a direction cue, in [0, 1] (1 = exactly that way)."""
     if direction is None:
         return 0.5
     want = DIRECTION_HEADINGS[direction]
     diff = abs(wrap_deg(heading - want))
-    width = 35.0 if direction in ("straight", "slight left", "slight right") else 50.0
+    narrow = direction in ("straight", "slight left", "slight right")
+    width = settings.fit_width_narrow if narrow else settings.fit_width
     return math.exp(-((diff / width) ** 2))
 
 
-def landmark_in_direction(lm: Landmark, heading: float, objects: Iterable[ViewObject], *, width: float = 40.0) -> float:
-    """Best match of ``lm`` among objects seen within ``width`` degrees of ``heading``, weighted by closeness in angle."""
+def room_match(lm: Landmark, obj: ViewObject, settings: OfflineSettings = DEFAULT) -> float:
+    """How well a room noun of the map (a caption's *kitchen*) names the room ``lm``."""
+    cat = canonical(obj.name)
+    if cat == lm.category:
+        return 1.0
+    return settings.match_related if cat in RELATED.get(lm.category, ()) else 0.0
+
+
+def landmark_in_direction(
+    lm: Landmark, heading: float, objects: Iterable[ViewObject], settings: OfflineSettings = DEFAULT
+) -> float:
+    """Best match of ``lm`` among objects seen within ``landmark_width`` degrees of ``heading``,
+    weighted by closeness in angle (and a little more for a near one)."""
+    s = settings
     best = 0.0
     for o in objects:
         diff = abs(wrap_deg(o.heading - heading))
-        if diff > width:
+        if diff > s.landmark_width:
             continue
-        m = (
-            match(lm, o)
-            if not lm.room
-            else (
-                1.0
-                if canonical(o.name) == lm.category
-                else 0.5
-                if canonical(o.name) in RELATED.get(lm.category, ())
-                else 0.0
-            )
-        )
+        m = room_match(lm, o, s) if lm.room else match(lm, o, s)
         if m <= 0:
             continue
-        closeness = 1.0 - 0.5 * diff / width
-        if o.distance is not None and o.distance <= 4.0:
-            closeness *= 1.1
+        closeness = 1.0 - s.landmark_edge * diff / s.landmark_width
+        if o.distance is not None and o.distance <= s.landmark_near:
+            closeness *= s.landmark_near_gain
         best = max(best, min(1.0, m * closeness))
     return best

@@ -28,6 +28,7 @@ import re
 from dataclasses import dataclass, field, replace
 from functools import lru_cache
 
+from profocus_graph.roles.offline.settings import DEFAULT, OfflineSettings
 from profocus_graph.roles.offline.vocabulary import COLOURS, MATERIALS, ORDINALS, find_nouns, is_room, tokens
 
 __all__ = ["Landmark", "Clause", "ParsedInstruction", "parse_instruction", "clause_budget", "DIRECTION_HEADINGS"]
@@ -106,6 +107,11 @@ _MOTION = {
     "ascend",
     "navigate",
 }
+_MODIFIERS = frozenset(
+    """the a an your large small big little open closed long round tall short dark light double
+    other next nearest far same two""".split()
+)
+"""Words that may stand between a landmark noun and its colour / material / ordinal."""
 _SPLIT = re.compile(r"[.!?;]+")
 _SUBSPLIT = re.compile(r",|\b(?:and then|then|and|once|when)\b(?=\s+(?:you\s+)?(\w+))")
 
@@ -189,6 +195,11 @@ class ParsedInstruction:
     @property
     def landmarks(self) -> tuple[Landmark, ...]:
         return tuple(lm for c in self.clauses for lm in c.landmarks)
+
+    @property
+    def turn_cues(self) -> int:
+        """Clauses that turn (left, right, around, slight) or take stairs: how much route the text gives."""
+        return sum(1 for c in self.clauses if (c.direction and c.direction != "straight") or c.vertical)
 
 
 def _split(text: str) -> list[str]:
@@ -285,31 +296,7 @@ def _landmarks(words: list[str], side: str | None) -> tuple[Landmark, ...]:
                 material = MATERIALS[w]
             elif w in ORDINALS and ordinal is None:
                 ordinal = ORDINALS[w]
-            elif w in (
-                "the",
-                "a",
-                "an",
-                "your",
-                "large",
-                "small",
-                "big",
-                "little",
-                "open",
-                "closed",
-                "long",
-                "round",
-                "tall",
-                "short",
-                "dark",
-                "light",
-                "double",
-                "other",
-                "next",
-                "nearest",
-                "far",
-                "same",
-                "two",
-            ):
+            elif w in _MODIFIERS:
                 pass
             else:
                 break
@@ -329,31 +316,34 @@ def _landmarks(words: list[str], side: str | None) -> tuple[Landmark, ...]:
     return tuple(out)
 
 
-def clause_budget(clause: Clause) -> float:
-    """Moves a clause is expected to take (ours, calibrated on the training splits' route lengths).
+def clause_budget(clause: Clause, settings: OfflineSettings = DEFAULT) -> float:
+    """Moves a clause is expected to take (the ``budget_*`` settings, tuned on the training splits).
 
-    A stop clause without motion takes none; a turn-only clause half a move (its turn applies to
-    the next move); a motion clause one, *walk past* half (one passes a landmark while moving on),
-    plus one for a hallway or a *down / along* the length of something, plus two for stairs.
+    A stop clause without motion takes none; a turn-only clause ``budget_turn`` (its turn applies
+    to the next move), a clause with neither ``budget_idle``; a motion clause ``budget_motion``,
+    *walk past* ``budget_past`` (one passes a landmark while moving on), plus ``budget_length`` for
+    a hallway or a *down / along* the length of something, plus ``budget_stairs`` for stairs; a
+    motion clause that also stops half a move less, at most ``budget_stop_cap``.
     """
+    s = settings
     if clause.stop and not clause.motion:
         return 0.0
     if not clause.motion:
-        return 0.5 if clause.direction or clause.vertical else 0.3
-    b = 0.5 if clause.relation == "past" else 1.0
+        return s.budget_turn if clause.direction or clause.vertical else s.budget_idle
+    b = s.budget_past if clause.relation == "past" else s.budget_motion
     cats = {lm.category for lm in clause.landmarks}
     if "hallway" in cats or re.search(r"\b(down|along|length of|end of)\b", clause.text):
-        b += 1.0
+        b += s.budget_length
     if clause.vertical or "stairs" in cats:
-        b += 2.0
+        b += s.budget_stairs
     if clause.stop:
-        b = min(b - 0.5, 1.0)
+        b = min(b - 0.5, s.budget_stop_cap)
     return b
 
 
-@lru_cache(maxsize=2048)
-def parse_instruction(text: str) -> ParsedInstruction:
-    """Parse an instruction into ordered clauses (see module doc). Pure and cached."""
+@lru_cache(maxsize=4096)
+def parse_instruction(text: str, settings: OfflineSettings = DEFAULT) -> ParsedInstruction:
+    """Parse an instruction into ordered clauses (see module doc); ``settings`` give the budgets. Pure and cached."""
     clauses = []
     for idx, part in enumerate(_split(text or "")):
         words = tokens(part)
@@ -374,5 +364,5 @@ def parse_instruction(text: str) -> ParsedInstruction:
             stop=stop,
             motion=motion,
         )
-        clauses.append(replace(c, budget=clause_budget(c)))
+        clauses.append(replace(c, budget=clause_budget(c, settings)))
     return ParsedInstruction(text=text, clauses=tuple(clauses))

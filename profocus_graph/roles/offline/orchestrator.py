@@ -1,21 +1,31 @@
 """The offline orchestration agent: visual query (eq. 4), sufficiency (eq. 6), semantic values (eq. 7).
 
-**Query.** The pending landmarks are those of the current clause, then the stop target once the
-agent is within one clause of it (or, at any point, when an object of its category is within
-:data:`NEAR_TARGET` metres), then the next clause's (see :mod:`.grounding` for how the current
-clause is found). Only landmarks the instruction gives an attribute for (colour, material) need
-asking — the scanner reports categories only — and only until an answer has found one with all
-the named attributes. For the first such landmark whose category is in the
-semantic map on an object whose attributes no answer has told yet (nearest first, then most
-ahead), the query is ``What colour and material is the <name> at <right 40°>?`` with a focus region
-of ±:data:`FOCUS_HALF_WIDTH` degrees around it. A query already in ``query_history`` — same text, or
-a region that already covered that object — is never asked again; with nothing left, ``query=None``.
+All three read the same :class:`~.situation.Situation` (the instruction, the evidence, the current
+clause). Knobs are fields of :class:`~.settings.OfflineSettings`.
+
+**Query, route instructions.** The pending landmarks are those of the current clause, then the
+stop target once the agent is within one clause of it (or, at any point, when an object of its
+category is within ``near_target`` metres), then the next clause's. Only landmarks the instruction
+gives an attribute for (colour, material) need asking — the scanner reports categories only — and
+only until an answer has found one with all the named attributes. For the first such landmark
+whose category is in the semantic map on an object whose attributes no answer has told yet
+(nearest first, then most ahead), the query is ``What colour and material is the <name> at
+<right 40°>?`` with a focus region of ±``focus_half_width`` degrees around it.
+
+**Query, object searches.** Every object of the map that may be the goal's target
+(:func:`~.search.target_match` at least ``match_related``), nearest first, is looked at once:
+``Is the <name> at <right 40°> the <target>? What is next to it?`` around it. The perceiver answers
+from what is really inside the region, so a caption's passing mention of a sink is checked against
+the view before the agent stops for it.
+
+A query already in ``query_history`` — same text, or a region that already covered that object — is
+never asked again; with nothing left, ``query=None``.
 
 **Sufficiency** is the same test: sufficient when no query is left to ask or the cap
 ``max_queries`` is reached.
 
-**Values** are :func:`~.scoring.waypoint_value` of every new waypoint over the map with the answers'
-attributes merged in; waypoints are named by their label.
+**Values** are :func:`~.semantic_value.waypoint_value` of every new waypoint over the map with the
+answers' attributes merged in; waypoints are named by their label.
 """
 
 from __future__ import annotations
@@ -28,7 +38,6 @@ from profocus_graph.contracts import (
     OrchestratorInput,
     QueryAnswer,
     SemanticValues,
-    StepSummary,
     Sufficiency,
     ValueInput,
     ViewObject,
@@ -37,15 +46,14 @@ from profocus_graph.contracts import (
 )
 from profocus_graph.perception.geometry import in_arc, wrap_deg
 from profocus_graph.roles.base import Role
-from profocus_graph.roles.offline.grounding import Evidence, Progress, evidence_of, match, track_progress
-from profocus_graph.roles.offline.instructions import Landmark, ParsedInstruction, parse_instruction
+from profocus_graph.roles.offline.grounding import match
+from profocus_graph.roles.offline.instructions import Landmark
+from profocus_graph.roles.offline.search import target_match
 from profocus_graph.roles.offline.semantic_value import waypoint_value
+from profocus_graph.roles.offline.settings import DEFAULT, OfflineSettings
+from profocus_graph.roles.offline.situation import Situation, situation
 
-__all__ = ["OfflineQuery", "OfflineSufficiency", "OfflineValue", "plan_query", "where", "FOCUS_HALF_WIDTH", "situation"]
-
-FOCUS_HALF_WIDTH = 15.0
-NEAR_TARGET = 3.5
-"""An object of the stop target's category this close is worth a look at any point of the route."""
+__all__ = ["OfflineQuery", "OfflineSufficiency", "OfflineValue", "plan_query", "where"]
 
 
 def where(heading: float) -> str:
@@ -58,24 +66,8 @@ def where(heading: float) -> str:
     return f"{'right' if h > 0 else 'left'} {abs(h)}°"
 
 
-def _current_room(trajectory: tuple[StepSummary, ...], step: int) -> str | None:
-    return next((s.room for s in trajectory if s.step == step and s.room), None)
-
-
-def situation(
-    instruction: str,
-    objects: tuple[ViewObject, ...],
-    answers: tuple[QueryAnswer, ...],
-    trajectory: tuple[StepSummary, ...],
-    step: int,
-) -> tuple[ParsedInstruction, Evidence, Progress]:
-    """Parse the instruction, gather the current evidence and find the current clause."""
-    parsed = parse_instruction(instruction)
-    ev = evidence_of(objects, answers, _current_room(trajectory, step))
-    return parsed, ev, track_progress(parsed, trajectory, step, ev)
-
-
-def _pending(parsed: ParsedInstruction, progress: Progress, objects: tuple[ViewObject, ...]) -> list[Landmark]:
+def _pending(sit: Situation, objects: tuple[ViewObject, ...]) -> list[Landmark]:
+    s, parsed, progress = sit.settings, sit.parsed, sit.progress
     out: list[Landmark] = []
     clauses = parsed.clauses
     if not progress.exhausted:
@@ -83,8 +75,8 @@ def _pending(parsed: ParsedInstruction, progress: Progress, objects: tuple[ViewO
     target = parsed.stop_target
     near = target is not None and any(
         o.distance is not None
-        and o.distance <= NEAR_TARGET
-        and match(Landmark(target.category, target.category), o) >= 1.0
+        and o.distance <= s.near_target
+        and match(Landmark(target.category, target.category), o, s) >= 1.0
         for o in objects
     )
     if target is not None and (progress.clause >= progress.final_index - 1 or near):
@@ -99,14 +91,14 @@ def _pending(parsed: ParsedInstruction, progress: Progress, objects: tuple[ViewO
     return unique
 
 
-def _region(o: ViewObject) -> FocusRegion:
-    lo = max(-90.0, min(o.elevation - 25.0, 40.0))
-    left = wrap_deg(o.heading - FOCUS_HALF_WIDTH)
+def _region(o: ViewObject, s: OfflineSettings) -> FocusRegion:
+    lo = max(-90.0, min(o.elevation - s.focus_below, 90.0 - s.focus_height))
+    left = wrap_deg(o.heading - s.focus_half_width)
     return FocusRegion(
         heading_from=-180.0 if left == 180.0 else left,  # a left edge reads −180, not +180
-        heading_to=wrap_deg(o.heading + FOCUS_HALF_WIDTH),
+        heading_to=wrap_deg(o.heading + s.focus_half_width),
         elevation_from=lo,
-        elevation_to=min(90.0, lo + 50.0),
+        elevation_to=min(90.0, lo + s.focus_height),
     )
 
 
@@ -121,33 +113,66 @@ def _covered(o: ViewObject, history: tuple[QueryAnswer, ...]) -> bool:
     return False
 
 
-def plan_query(inp: OrchestratorInput) -> VisualQuery:
-    """The next query for ``inp`` or ``query=None`` (see module doc)."""
-    parsed, ev, progress = situation(inp.instruction, inp.objects, inp.query_history, inp.trajectory, inp.step)
-    if parsed.empty:
-        return VisualQuery(query=None, reason="empty instruction")
-    if len(inp.query_history) >= inp.max_queries:
-        return VisualQuery(query=None, reason=f"query cap {inp.max_queries} reached")
+def _nearest_first(o: ViewObject) -> tuple:
+    return (o.distance if o.distance is not None else 99.0, abs(o.heading), o.name, o.heading)
+
+
+def _route_query(inp: OrchestratorInput, sit: Situation) -> VisualQuery:
+    s = sit.settings
     asked = {qa.query for qa in inp.query_history}
-    for lm in _pending(parsed, progress, inp.objects):
-        if any(match(lm, o) >= 0.99 for o in ev.objects):
+    for lm in _pending(sit, inp.objects):
+        if any(match(lm, o, s) >= s.match_confirmed for o in sit.evidence.objects):
             continue  # resolved: an answer already found it with the named attributes
         plain = Landmark(lm.category, lm.category)
-        found = [o for o in inp.objects if match(plain, o) >= 1.0 and not o.attributes]
-        found.sort(key=lambda o: (o.distance if o.distance is not None else 99.0, abs(o.heading), o.name, o.heading))
+        found = sorted((o for o in inp.objects if match(plain, o, s) >= 1.0 and not o.attributes), key=_nearest_first)
         for o in found:
             q = f"What colour and material is the {o.name} at {where(o.heading)}?"
             if q in asked or _covered(o, inp.query_history):
                 continue
-            return VisualQuery(query=q, region=_region(o), reason=f"the instruction names the {lm.text}; is this it?")
+            reason = f"the instruction names the {lm.text}; is this it?"
+            return VisualQuery(query=q, region=_region(o, s), reason=reason)
     return VisualQuery(query=None, reason="no pending landmark with unknown attributes is in view")
 
 
-def _record(role: Role) -> CallRecord:
-    return CallRecord(role=role.role, call=role.call_name, model="offline")
+def _search_query(inp: OrchestratorInput, sit: Situation) -> VisualQuery:
+    s, target = sit.settings, sit.goal.target
+    assert target is not None
+    asked = {qa.query for qa in inp.query_history}
+    found = sorted((o for o in inp.objects if target_match(sit.goal, o, s) >= s.match_related), key=_nearest_first)
+    for o in found:
+        q = f"Is the {o.name} at {where(o.heading)} the {target.text}? What is next to it?"
+        if q in asked or _covered(o, inp.query_history):
+            continue
+        return VisualQuery(query=q, region=_region(o, s), reason=f"looking for the {target.text}; is this it?")
+    return VisualQuery(query=None, reason=f"nothing in view may be the {target.text}")
 
 
-class OfflineQuery(Role[OrchestratorInput, VisualQuery]):
+def plan_query(inp: OrchestratorInput, settings: OfflineSettings = DEFAULT) -> VisualQuery:
+    """The next query for ``inp`` or ``query=None`` (see module doc)."""
+    sit = situation(
+        inp.instruction, inp.objects, inp.query_history, inp.trajectory, inp.step, room=inp.room, settings=settings
+    )
+    if sit.parsed.empty:
+        return VisualQuery(query=None, reason="empty instruction")
+    if len(inp.query_history) >= inp.max_queries:
+        return VisualQuery(query=None, reason=f"query cap {inp.max_queries} reached")
+    return _search_query(inp, sit) if sit.search else _route_query(inp, sit)
+
+
+class _Offline:
+    """What the three orchestrator calls share: their settings and their call record."""
+
+    role: str
+    call_name: str
+
+    def __init__(self, *, settings: OfflineSettings = DEFAULT) -> None:
+        self.settings = settings
+
+    def _record(self) -> CallRecord:
+        return CallRecord(role=self.role, call=self.call_name, model="offline")
+
+
+class OfflineQuery(_Offline, Role[OrchestratorInput, VisualQuery]):
     """Eq. 4: one focused visual query, or none."""
 
     role = "orchestrator"
@@ -156,10 +181,10 @@ class OfflineQuery(Role[OrchestratorInput, VisualQuery]):
     async def acall(
         self, input: OrchestratorInput, config: RunnableConfig | None = None
     ) -> tuple[VisualQuery, CallRecord]:
-        return plan_query(input), _record(self)
+        return plan_query(input, self.settings), self._record()
 
 
-class OfflineSufficiency(Role[OrchestratorInput, Sufficiency]):
+class OfflineSufficiency(_Offline, Role[OrchestratorInput, Sufficiency]):
     """Eq. 6: sufficient when nothing more can usefully be asked."""
 
     role = "orchestrator"
@@ -168,24 +193,30 @@ class OfflineSufficiency(Role[OrchestratorInput, Sufficiency]):
     async def acall(
         self, input: OrchestratorInput, config: RunnableConfig | None = None
     ) -> tuple[Sufficiency, CallRecord]:
-        q = plan_query(input)
+        q = plan_query(input, self.settings)
         if q.query is None:
-            return Sufficiency(sufficient=True, reason=q.reason), _record(self)
-        return Sufficiency(sufficient=False, reason=f"still to ask: {q.query}"), _record(self)
+            return Sufficiency(sufficient=True, reason=q.reason), self._record()
+        return Sufficiency(sufficient=False, reason=f"still to ask: {q.query}"), self._record()
 
 
-class OfflineValue(Role[ValueInput, SemanticValues]):
-    """Eq. 7: V_sem in [0, 1] for every new waypoint (see :mod:`.scoring`)."""
+class OfflineValue(_Offline, Role[ValueInput, SemanticValues]):
+    """Eq. 7: V_sem in [0, 1] for every new waypoint (see :mod:`.semantic_value`)."""
 
     role = "orchestrator"
     call_name = "value"
 
     async def acall(self, input: ValueInput, config: RunnableConfig | None = None) -> tuple[SemanticValues, CallRecord]:
-        parsed, ev, progress = situation(input.instruction, input.objects, input.answers, input.trajectory, input.step)
+        sit = situation(
+            input.instruction,
+            input.objects,
+            input.answers,
+            input.trajectory,
+            input.step,
+            room=input.room,
+            settings=self.settings,
+        )
         values = []
         for wp in input.new_waypoints:
-            v, why = waypoint_value(
-                parsed, progress, heading=wp.heading, elevation=wp.elevation, objects=ev.objects, step=input.step
-            )
+            v, why = waypoint_value(sit, heading=wp.heading, elevation=wp.elevation, step=input.step)
             values.append(WaypointValue(waypoint=wp.label, value=v, reason=why))
-        return SemanticValues(values=tuple(values)), _record(self)
+        return SemanticValues(values=tuple(values)), self._record()

@@ -6,8 +6,9 @@ for, which keeps the w/o-PP ablation meaningful. Without an image (text worlds),
 annotations with their heading and distance, and the vocabulary nouns it finds in the view's
 captions. A caption noun is placed at the centre of the caption's sector (``from A to B degrees:``)
 and, when it comes from the ``down:`` caption (a view pitched 30° below the horizon, whose centre
-ray meets the floor about 2.6 m away from a 1.5 m camera), gets the distance :data:`DOWN_DISTANCE`;
-other caption nouns have an unknown distance.
+ray meets the floor about 2.6 m away from a 1.5 m camera), gets the distance ``down_distance``
+(:class:`~.settings.OfflineSettings`); other caption nouns have an unknown distance. Annotations
+keep their elevation (stairs seen below the horizon lead down).
 """
 
 from __future__ import annotations
@@ -19,11 +20,12 @@ from langchain_core.runnables import RunnableConfig
 from profocus_graph.contracts import CallRecord, Detection, ScanInput, ScanResult
 from profocus_graph.perception.geometry import wrap_deg
 from profocus_graph.roles.base import Role
+from profocus_graph.roles.offline.settings import DEFAULT, OfflineSettings
 from profocus_graph.roles.offline.vocabulary import find_nouns, tokens
 
 __all__ = ["OfflineScanner", "caption_detections", "DOWN_DISTANCE"]
 
-DOWN_DISTANCE = 2.5
+DOWN_DISTANCE = DEFAULT.down_distance
 _RANGE = re.compile(r"^from (-?\d+(?:\.\d+)?) to (-?\d+(?:\.\d+)?) degrees(, summary)?:\s*(.*)$", re.S)
 
 
@@ -32,7 +34,9 @@ def _sector_centre(a: float, b: float) -> float:
     return wrap_deg(a + width / 2.0)
 
 
-def caption_detections(captions: tuple[str, ...], heading_from: float, heading_to: float) -> list[Detection]:
+def caption_detections(
+    captions: tuple[str, ...], heading_from: float, heading_to: float, *, down_distance: float = DOWN_DISTANCE
+) -> list[Detection]:
     """Vocabulary nouns of caption lines, one detection per (noun, sector, level), deterministic order."""
     seen: set[tuple[str, float, float | None]] = set()
     out: list[Detection] = []
@@ -47,7 +51,7 @@ def caption_detections(captions: tuple[str, ...], heading_from: float, heading_t
             heading, body = _sector_centre(heading_from, heading_to), line
         for part in body.split("\n"):
             level, _, text = part.partition(":") if re.match(r"^\s*(down|middle|top)\s*:", part) else ("", "", part)
-            distance = DOWN_DISTANCE if level.strip() == "down" else None
+            distance = down_distance if level.strip() == "down" else None
             for _, _, cat in find_nouns(tokens(text)):
                 key = (cat, heading, distance)
                 if key not in seen:
@@ -62,8 +66,8 @@ class OfflineScanner(Role[ScanInput, ScanResult]):
     role = "scanner"
     call_name = "detect"
 
-    def __init__(self, *, captions: bool = True) -> None:
-        self.captions = captions
+    def __init__(self, *, settings: OfflineSettings = DEFAULT) -> None:
+        self.settings = settings
 
     async def acall(self, input: ScanInput, config: RunnableConfig | None = None) -> tuple[ScanResult, CallRecord]:
         dets: list[Detection] = []
@@ -75,11 +79,18 @@ class OfflineScanner(Role[ScanInput, ScanResult]):
                 if a.box is not None:
                     dets.append(Detection(label=a.name, box=a.box))
                 else:
-                    dets.append(Detection(label=a.name, heading=a.heading, distance=a.distance))
+                    dets.append(Detection(label=a.name, heading=a.heading, elevation=a.elevation, distance=a.distance))
         else:
             for a in input.annotations:
-                dets.append(Detection(label=a.name, heading=a.heading, distance=a.distance))
-            if self.captions:
-                dets.extend(caption_detections(input.captions, input.heading_from, input.heading_to))
+                dets.append(Detection(label=a.name, heading=a.heading, elevation=a.elevation, distance=a.distance))
+            if self.settings.captions:
+                dets.extend(
+                    caption_detections(
+                        input.captions,
+                        input.heading_from,
+                        input.heading_to,
+                        down_distance=self.settings.down_distance,
+                    )
+                )
         record = CallRecord(role=self.role, call=self.call_name, model="offline", images=images, pixels=pixels)
         return ScanResult(view_index=input.view_index, detections=tuple(dets)), record

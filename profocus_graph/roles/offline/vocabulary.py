@@ -17,6 +17,7 @@ __all__ = [
     "COLOURS",
     "MATERIALS",
     "RELATED",
+    "ROOM_OBJECTS",
     "ORDINALS",
     "canonical",
     "is_room",
@@ -395,6 +396,42 @@ RELATED: dict[str, tuple[str, ...]] = {
     "deck": ("patio", "balcony", "porch"),
     "landing": ("stairs", "hallway"),
 }
+
+ROOM_OBJECTS: dict[str, tuple[str, ...]] = {
+    "toilet": ("bathroom",),
+    "bathtub": ("bathroom",),
+    "shower": ("bathroom",),
+    "towel": ("bathroom",),
+    "sink": ("bathroom", "kitchen"),
+    "mirror": ("bathroom", "bedroom"),
+    "bed": ("bedroom",),
+    "nightstand": ("bedroom",),
+    "dresser": ("bedroom",),
+    "wardrobe": ("bedroom", "closet room"),
+    "pillow": ("bedroom", "living room"),
+    "refrigerator": ("kitchen",),
+    "stove": ("kitchen",),
+    "oven": ("kitchen",),
+    "microwave": ("kitchen",),
+    "dishwasher": ("kitchen",),
+    "island": ("kitchen",),
+    "counter": ("kitchen", "bathroom"),
+    "washer": ("laundry room",),
+    "dryer": ("laundry room",),
+    "desk": ("office",),
+    "computer": ("office",),
+    "monitor": ("office",),
+    "printer": ("office",),
+    "sofa": ("living room", "family room", "lounge"),
+    "tv": ("living room", "family room", "bedroom"),
+    "fireplace": ("living room", "family room", "lounge"),
+    "piano": ("living room", "lounge"),
+    "stairs": ("hallway", "landing"),
+    "railing": ("hallway", "landing", "balcony"),
+    "pool": ("patio",),
+    "bookshelf": ("library", "office"),
+}
+"""Rooms an object category is typical of (hand-written), for telling a room from its furniture."""
 
 ORDINALS = {"first": 1, "second": 2, "third": 3, "fourth": 4, "fifth": 5, "last": -1}
 

@@ -1,0 +1,335 @@
+"""The goal of an object-finding instruction (REVERIE style): the target object, its attributes, its room.
+
+REVERIE instructions name a task on an object somewhere in the house rather than a route: *Go to
+the bathroom on level 2 and clean the sink*, *Bring me the picture that is laying flat on the
+dresser from the bedroom*. :func:`parse_goal` reads, without any dataset vocabulary:
+
+* ``target`` — the noun phrase the task verb acts on (:data:`TASK_VERBS`: *clean*, *bring me*,
+  *turn off*, *water* …): determiners and size words dropped, colour and material words kept as
+  attributes, and the phrase cut at the first preposition or relative word (*the towel closest to
+  the sink* → ``towel``). Its ``head`` is the phrase's last word (singular), ``modifiers`` the words
+  before it (*toilet paper* → head ``paper``, modifier ``toilet``). A possessive (*the sink's
+  stopper*) or a part word (:data:`PART_WORDS`: *the castors on the chair*, *the top row of shoes*)
+  makes the object it belongs to the ``whole`` — the object to look for when the part itself is not
+  annotated;
+* ``references`` — the other objects the instruction names (*on the dresser*, *next to the toilet*):
+  seeing them beside a candidate target makes it more likely the one meant;
+* ``room`` — the canonical room the target is in (the last room the instruction names before or
+  after the target, *the bedroom* in *bring me the picture … from the bedroom*);
+* ``vertical`` — ``up``/``down`` when the instruction says *upstairs*, *downstairs*, *go up …*.
+
+An instruction with no task verb (*Go to the lounge with the blue chair*) has no ``target``, unless
+its last object noun of the hand-written vocabulary gives one (``fallback=True``).
+
+:func:`name_match` says how well an annotation name (``office chair``, ``bath cabinet``,
+``toilet paper``) is the target, in [0, 1] — see its docstring.
+"""
+
+from __future__ import annotations
+
+import re
+from dataclasses import dataclass
+from functools import lru_cache
+
+from profocus_graph.roles.offline.vocabulary import (
+    COLOURS,
+    MATERIALS,
+    RELATED,
+    find_nouns,
+    is_room,
+    tokens,
+)
+
+__all__ = [
+    "Phrase",
+    "Goal",
+    "parse_goal",
+    "name_match",
+    "singular",
+    "TASK_VERBS",
+    "PART_WORDS",
+]
+
+TASK_VERBS: frozenset[str] = frozenset(
+    """clean wipe dust bring get grab take pick fetch open close shut fix water empty remove
+    move push pull adjust straighten fluff fold refold polish wash scrub flush lift put place
+    check touch find admire spray disinfect replace arrange organize organise sit lie lay vacuum
+    sweep mop use plug unplug hang rearrange tidy feed kick knock ring play sanitize sanitise
+    inspect examine store throw collect carry shake flip rotate tighten fill refill clear
+    relocate rinse dry tuck unlock lock lower raise roll sort switch turn blow make look
+    restock dispose discard pour squeeze hug smell read count photograph reposition retrieve
+    deliver return swap steady dim brighten repair unload load unpack pack unstack prop tilt
+    lean flatten smooth spin cover uncover borrow slide replenish drain change gaze wipe""".split()
+)
+"""Verbs that act on the target object (hand-written; *turn* and *switch* count with on/off)."""
+
+_PARTICLES = frozenset("up down on off out away back over in me us them it".split())
+_DETERMINERS = frozenset(
+    """the a an all some any that those these this my your its their our both each every one two
+    three four five several few many other another same single only lone""".split()
+)
+_SIZE_WORDS = frozenset(
+    """large small big little tiny huge long short tall round square wide narrow open closed
+    double single nearest closest farthest furthest first second third fourth last middle left
+    right upper lower main new old giant mini extra framed""".split()
+)
+_BOUNDARIES = frozenset(
+    """of in on at by from near next beside behind between under underneath below above over to
+    into onto with for that which who where located closest nearest furthest farthest sitting
+    hanging lying laying placed situated standing resting and then so is are was were as along
+    against inside outside across around opposite facing just directly right left up down off
+    you it there here that's thats what if whether higher lower immediate immediately directly
+    closer""".split()
+)
+PART_WORDS: frozenset[str] = frozenset(
+    """row set pair pile stack top bottom side front back corner edge middle end piece handle
+    knob castor leg seat surface lid stopper glass screen door drawer shelf arm base face content
+    item dust bulb button""".split()
+)
+"""Nouns that name a part of another object (*the castors on the chair*): the whole is looked for too."""
+_VERB_CUES = frozenset("and then please to kindly also now can could you i want need would like go".split())
+_NON_OBJECTS = frozenset("way path room floor level area spot place thing things stuff".split())
+_VERTICAL_UP = re.compile(r"\b(upstairs|go(ing)? up|climb|ascend|walk up|head up|up the stairs|up one level)\b")
+_VERTICAL_DOWN = re.compile(r"\b(downstairs|go(ing)? down the stairs|descend|walk down the stairs|down one level)\b")
+
+
+def singular(word: str) -> str:
+    """A plain singular of an English noun (``toiletries`` → ``toiletry``, ``shelves`` → ``shelf``)."""
+    w = word.lower().removesuffix("'s").removesuffix("'")
+    if len(w) <= 3 or w.endswith(("ss", "us", "is")):
+        return w
+    if w.endswith("ies"):
+        return w[:-3] + "y"
+    if w.endswith("ves") and w not in ("stoves", "gloves"):
+        return w[:-3] + "f"
+    if w.endswith(("ches", "shes", "xes", "sses", "zes")):
+        return w[:-2]
+    if w.endswith("s") and w not in ("clothes", "glasses", "scissors", "stairs", "pants", "shorts"):
+        return w[:-1]
+    return w
+
+
+@dataclass(frozen=True, slots=True)
+class Phrase:
+    """An object phrase of the instruction."""
+
+    text: str
+    """As written, determiners dropped (``blue leather chair``)."""
+    head: str
+    """Its last noun, singular (``chair``)."""
+    modifiers: tuple[str, ...] = ()
+    """Singular words before the head that are not attributes (``office`` in *office chair*)."""
+    colour: str | None = None
+    material: str | None = None
+
+    @property
+    def category(self) -> str | None:
+        """The vocabulary's canonical category of the phrase, when its head is a known noun."""
+        return _head_category(" ".join((*self.modifiers, self.head)))
+
+    @property
+    def attributes(self) -> tuple[str, ...]:
+        return tuple(a for a in (self.colour, self.material) if a)
+
+
+@dataclass(frozen=True, slots=True)
+class Goal:
+    """What an object-finding instruction asks for (see module doc)."""
+
+    target: Phrase | None = None
+    whole: Phrase | None = None
+    """The object the target is part of, when the target names a part (*castors on the chair*)."""
+    references: tuple[Phrase, ...] = ()
+    room: str | None = None
+    vertical: str | None = None
+    task: str | None = None
+    """The task verb (``clean``), or None when the target is the fallback noun."""
+    fallback: bool = False
+    """No task verb was found; ``target`` is the instruction's last object noun."""
+
+    @property
+    def empty(self) -> bool:
+        return self.target is None
+
+
+@lru_cache(maxsize=4096)
+def _head_category(name: str) -> str | None:
+    """The canonical category of a name whose *last* word ends a vocabulary noun, else None.
+
+    ``toilet paper`` gives None (the vocabulary knows *toilet*, but the name's head is *paper*),
+    ``bath cabinet`` gives ``cabinet``.
+    """
+    words = [singular(w) for w in tokens(name)]
+    if not words:
+        return None
+    found = find_nouns(words)
+    if found and found[-1][1] == len(words):
+        return found[-1][2]
+    raw = tokens(name)
+    found = find_nouns(raw)
+    if found and found[-1][1] == len(raw):
+        return found[-1][2]
+    return None
+
+
+def _phrase(words: list[str], start: int) -> tuple[Phrase | None, int]:
+    """The noun phrase starting at ``words[start]`` and the index just after it (None if it starts
+    with a boundary word: *look behind the door* names no object of *look*)."""
+    i = start
+    colour = material = None
+    kept: list[str] = []
+    while i < len(words):
+        w = words[i]
+        nxt = words[i + 1] if i + 1 < len(words) else ""
+        if w == "of" and not kept and i > start and words[i - 1] in _DETERMINERS:
+            i += 1
+            continue  # all of the shoes
+        if w in _BOUNDARIES and (kept or w not in _PARTICLES):
+            break
+        if w in ("light", "dark") and nxt in COLOURS:
+            pass  # light blue
+        elif w in COLOURS:
+            colour = colour or COLOURS[w]
+        elif w in MATERIALS:
+            material = material or MATERIALS[w]
+        elif w in _DETERMINERS or w in _SIZE_WORDS or (w in _PARTICLES and not kept):
+            pass
+        elif w.endswith("ed") and len(w) > 4 and _head_category(w) is None:
+            if kept:
+                break  # the hat mounted on …
+        elif re.fullmatch(r"[a-z][a-z'\-]*", w):
+            kept.append(w)
+        else:
+            break
+        i += 1
+    if not kept:
+        return None, i
+    head = singular(kept[-1])
+    mods = tuple(singular(w) for w in kept[:-1])
+    text = " ".join(x for x in (colour, material, *kept) if x)
+    return Phrase(text=text, head=head, modifiers=mods, colour=colour, material=material), i
+
+
+def _verb_position(words: list[str], k: int) -> bool:
+    """``words[k]`` starts a clause: first word, or after *and*, *then*, *please*, *to* …"""
+    return k == 0 or words[k - 1] in _VERB_CUES
+
+
+def _task_target(words: list[str]) -> tuple[str | None, Phrase | None, int]:
+    """The first task verb whose object phrase names a thing: (verb, phrase, index after it)."""
+    for k, w in enumerate(words):
+        if w not in TASK_VERBS or not _verb_position(words, k):
+            continue
+        nxt = words[k + 1] if k + 1 < len(words) else ""
+        if w in ("turn", "switch") and nxt not in ("on", "off"):
+            continue
+        if (w in ("make", "find") and nxt in ("your", "my", "our", "sure", "certain", "way")) or nxt == "sure":
+            continue
+        start = (
+            k + 2
+            if w in ("look", "sit", "lie", "knock", "lean", "gaze") and nxt in ("at", "on", "in", "into", "down")
+            else k + 1
+        )
+        phrase, end = _phrase(words, start)
+        if phrase is None or phrase.head in _NON_OBJECTS or is_room(_head_category(phrase.head) or ""):
+            continue
+        return w, phrase, end
+    return None, None, 0
+
+
+def _whole(words: list[str], target: Phrase, end: int) -> Phrase | None:
+    """The object the target belongs to: a possessive (*the sink's stopper*), or for a part word the
+    word before it (*toilet lid*) or the phrase after *of / on / in* (*the top drawer of the dresser*)."""
+    poss = [w for w in target.text.split() if w.endswith("'s")]
+    if poss:
+        w = singular(poss[-1])
+        return Phrase(text=w, head=w)
+    if target.head not in PART_WORDS:
+        return None
+    if target.modifiers:
+        m = target.modifiers[-1]
+        return Phrase(text=m, head=m, modifiers=target.modifiers[:-1])
+    if end < len(words) and words[end] in ("of", "on", "in", "from", "inside"):
+        whole, _ = _phrase(words, end + 1)
+        return whole
+    return None
+
+
+def _rooms(words: list[str]) -> list[tuple[int, str]]:
+    return [(i, cat) for i, _j, cat in find_nouns(words) if is_room(cat)]
+
+
+def _references(words: list[str], target: Phrase | None, whole: Phrase | None) -> tuple[Phrase, ...]:
+    out: list[Phrase] = []
+    skip = {p.head for p in (target, whole) if p is not None}
+    for _i, _j, cat in find_nouns(words):
+        if is_room(cat) or cat in skip or any(p.head == cat for p in out):
+            continue
+        out.append(Phrase(text=cat, head=cat))
+    return tuple(out)
+
+
+@lru_cache(maxsize=4096)
+def parse_goal(text: str) -> Goal:
+    """The goal of an object-finding instruction (see module doc). Pure and cached."""
+    words = [w for w in tokens(text or "")]
+    if not words:
+        return Goal()
+    low = " ".join(words)
+    vertical = "up" if _VERTICAL_UP.search(low) else "down" if _VERTICAL_DOWN.search(low) else None
+    verb, target, end = _task_target(words)
+    fallback = False
+    if target is None:
+        nouns = [(i, j, c) for i, j, c in find_nouns(words) if not is_room(c)]
+        if nouns:
+            i, j, cat = nouns[-1]
+            target = Phrase(text=" ".join(words[i:j]), head=singular(words[j - 1]))
+            fallback, end = True, j
+    whole = _whole(words, target, end) if target is not None else None
+    rooms = _rooms(words)
+    room = None
+    if rooms:
+        # the room named last before the target's task verb, else the first one after it
+        at = end if target is not None else len(words)
+        before = [c for i, c in rooms if i < at]
+        after = [c for i, c in rooms if i >= at]
+        room = before[-1] if before else after[0]
+    return Goal(
+        target=target,
+        whole=whole,
+        references=_references(words, target, whole),
+        room=room,
+        vertical=vertical,
+        task=verb,
+        fallback=fallback,
+    )
+
+
+def _stems(name: str) -> list[str]:
+    return [singular(w) for w in tokens(name)]
+
+
+def name_match(phrase: Phrase, name: str) -> float:
+    """How well an annotated object called ``name`` is the object ``phrase`` names, in [0, 1].
+
+    Same head word (singular forms): 1.0, or 0.8 when the phrase's own modifiers all miss the name
+    (*dining chair* against ``office chair``); same canonical category in the vocabulary
+    (*couch* / ``sofa``, *photo* / ``picture``): 0.9; a related category (:data:`~.vocabulary.RELATED`):
+    0.5; the phrase's head is only a modifier of the name (*toilet* against ``toilet paper``): 0.
+    """
+    stems = _stems(name)
+    if not stems:
+        return 0.0
+    if stems[-1] == phrase.head:
+        if phrase.modifiers and not set(phrase.modifiers) & set(stems[:-1]) and len(stems) > 1:
+            return 0.8
+        return 1.0
+    mine = phrase.category
+    theirs = _head_category(name)
+    if mine is None or theirs is None:
+        return 0.0
+    if mine == theirs:
+        return 0.9
+    if theirs in RELATED.get(mine, ()):
+        return 0.5
+    return 0.0

@@ -1,0 +1,231 @@
+"""Every tuning knob of the offline roles, in one frozen, documented settings object.
+
+The offline roles are logic plus these numbers. Each field says what it does where it is declared;
+:data:`DEFAULT` is the tuned default every role uses unless given another :class:`OfflineSettings`
+(``offline_roles(settings=...)`` or ``offline_roles(margin=0.1)``). Defaults were chosen on the
+**training** splits only — R2R train and REVERIE v2 train, stable samples — by
+``evals/tune_offline.py``; the validation splits are the held-out report.
+
+Groups: how landmarks match (``match_*``), how far the route goes (``budget_*``, ``length_*``),
+how progress through the clauses is read (``turn_match``, ``reached`` …), the semantic value of a
+direction (``w_*`` and the angles after them), the object search of REVERIE-style instructions
+(``search_*``), the decision (``margin`` … ``stale``), the visual queries (``focus_*``) and the
+scanner and perceivers.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, fields, replace
+from typing import Any
+
+__all__ = ["OfflineSettings", "DEFAULT"]
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class OfflineSettings:
+    """The offline roles' knobs (see module doc). Frozen and hashable; change with :meth:`with_`."""
+
+    # --- landmark matching (grounding.match, goal.name_match)
+    match_related: float = 0.5
+    """Match of an object of a related category (*armchair* for *chair*)."""
+    match_wrong_attribute: float = 0.15
+    """Factor when the object is known to have another value of a named attribute (a red chair for *the blue chair*)."""
+    match_unknown_attribute: float = 0.6
+    """Factor when a named attribute of the object is not known yet."""
+    match_confirmed: float = 0.99
+    """A match at least this good has the category and every named attribute perceived."""
+    match_plausible: float = 0.6
+    """A match at least this good is the category, its attributes not contradicted (or one unknown)."""
+    attribute_heading: float = 15.0
+    """Degrees within which an answer's object lends its attributes to a map object of the same name."""
+    qualifier_heading: float = 45.0
+    """Degrees within which a room noun qualifies an object (*the bathroom door*)."""
+    qualifier_missing: float = 0.5
+    """Factor on a match whose qualifying room is nowhere near."""
+
+    # --- route length (instructions.clause_budget, decider.expected_moves)
+    budget_turn: float = 0.5
+    """Moves of a turn-only clause (its turn applies to the next move)."""
+    budget_idle: float = 0.3
+    """Moves of a clause with neither motion nor turn."""
+    budget_motion: float = 1.0
+    """Moves of a motion clause."""
+    budget_past: float = 0.5
+    """Moves of a *walk past …* clause."""
+    budget_length: float = 1.0
+    """Extra moves for a hallway or a *down / along / the end of* clause."""
+    budget_stairs: float = 2.0
+    """Extra moves for stairs."""
+    budget_stop_cap: float = 1.0
+    """A motion clause that also stops takes at most this many moves (and half a move less)."""
+    length_prior: float | None = 5.0
+    """Prior route length in moves the clause budgets are shrunk towards (None: the raw sum)."""
+    length_shrink: float = 0.4
+    """Weight of the raw clause-budget sum against :attr:`length_prior`."""
+    length_floor: float = 2.0
+    """Never expect fewer moves than this."""
+
+    # --- progress through the clauses (grounding.track_progress)
+    turn_match: float = 50.0
+    """A turn clause is done by a move turning its way within this many degrees."""
+    reached: float = 2.5
+    """Metres within which a landmark counts as reached (R2R success is 3 m)."""
+    room_sectors: int = 3
+    """Caption room nouns in at least this many of the 8 sectors around the agent name its room."""
+    room_objects: int = 0
+    """Objects typical of one room (a toilet and a bathtub) seen within ``reached`` m name the room,
+    when captions do not."""
+    turn_share: float = 0.5
+    """Share of a move a done turn clause takes; the rest walks on in the next clause."""
+
+    # --- semantic value of a direction (semantic_value.waypoint_value)
+    w_turn: float = 0.7
+    """Weight of the current clause's turn cue (``fit − 0.5``)."""
+    w_side: float = 0.3
+    """Weight of a landmark's side (*the door on your left*)."""
+    w_ahead: float = 0.35
+    """Weight of the implicit "keep going" of a motion clause without a cue."""
+    w_landmark: float = 0.3
+    """Weight of a landmark of the current clause seen that way (the next clause's count half)."""
+    w_stop: float = 0.25
+    """Weight of the stop target seen that way once in the last clause that moves."""
+    w_door: float = 0.12
+    """Towards a door when leaving a room (and against the room's own nouns)."""
+    w_stairs: float = 0.25
+    """Towards a waypoint climbing / descending the way the clause says."""
+    w_stairs_seen: float = 0.0
+    """Towards stairs seen above (*up*) or below (*down*) the horizon when the clause takes stairs."""
+    w_back: float = 0.12
+    """Against a waypoint behind the agent after step 0, unless the clause turns around."""
+    straight_turn_share: float = 0.7
+    """An explicit *go straight* weighs this share of :attr:`w_turn` after step 0."""
+    exhausted_scale: float = 0.6
+    """Every term but "going back" is scaled by this once every clause is spent."""
+    fit_width: float = 50.0
+    """Gaussian width (degrees) of a left/right/around cue."""
+    fit_width_narrow: float = 35.0
+    """Gaussian width (degrees) of a straight / slight cue."""
+    landmark_width: float = 40.0
+    """Degrees either side of a direction within which a landmark is "that way"."""
+    landmark_near: float = 4.0
+    """A landmark within this many metres counts ``landmark_near_gain`` more."""
+    landmark_near_gain: float = 1.1
+    """Factor for a near landmark."""
+    landmark_edge: float = 0.5
+    """Share of a landmark's match lost at the edge of ``landmark_width``."""
+    door_width: float = 35.0
+    """Degrees within which a door is "that way" when leaving a room."""
+    room_width: float = 25.0
+    """Degrees within which the room being left is "that way"."""
+    behind: float = 150.0
+    """A waypoint more than this many degrees off the heading is behind."""
+    climb: float = 5.0
+    """A waypoint more than this many degrees up or down climbs / descends."""
+    steep: float = 10.0
+    """A waypoint more than this many degrees up or down is steep (avoided without stairs in the clause)."""
+    value_floor: float = 0.02
+    """Lowest semantic value."""
+    value_ceiling: float = 0.98
+    """Highest semantic value."""
+
+    # --- object search (REVERIE-style goals)
+    search_max_cues: int = -1
+    """An instruction with a task verb (*clean the sink*) and at most this many turn cues is a search."""
+    search_min_moves: int = 2
+    """Do not stop at a sighting of the target before this many moves."""
+    search_budget: float = 9.0
+    """Moves after which a search that has not seen its target stops anyway."""
+    search_target: float = 0.8
+    """:func:`~.goal.name_match` at least this good makes an annotated object the target."""
+    search_whole: float = 0.9
+    """Match the object the target is part of needs (*the chair* of *the castors on the chair*)."""
+    w_search_room: float = 0.25
+    """Towards a direction whose captions name the goal's room."""
+    w_search_room_object: float = 0.12
+    """Towards objects typical of the goal's room (a toilet for a bathroom)."""
+    w_search_target: float = 0.3
+    """Towards an object that may be the target (annotations or caption nouns)."""
+    w_search_reference: float = 0.1
+    """Towards another object the instruction names."""
+    w_search_ahead: float = 0.15
+    """Towards going on ahead rather than turning (after step 0)."""
+    w_search_leave: float = 0.1
+    """Towards a door while not in the goal's room (and the room is named)."""
+    w_search_stay: float = 0.15
+    """Against leaving the goal's room once in it (a direction without its cues)."""
+    search_width: float = 50.0
+    """Degrees either side of a direction within which a cue is "that way"."""
+    search_room_confirm: int = 6
+    """After this many moves, a sighting of the target in a room other than the goal's also stops."""
+
+    # --- the decision (decider)
+    margin: float = 0.05
+    """Candidates within this of the best value are tied; adjacent ones then win."""
+    overrun: float = 1.5
+    """Moves allowed past the expected route length before stopping."""
+    promising: float = 0.0
+    """With every clause spent, stop when no candidate's value reaches this (0: off)."""
+    revisit: float = 0.3
+    """Penalty on a candidate the agent has already stood on."""
+    backtrack: float = 0.1
+    """Penalty on a distant candidate (reached back along known edges)."""
+    backtrack_per_metre: float = 0.02
+    """Further penalty per metre to a distant candidate."""
+    score_weight: float = 0.2
+    """Weight of the BD-MCTS score added to a candidate's value (ProFocus style)."""
+    min_fraction: float = 0.8
+    """Stop at a reached target only after this share of the expected moves."""
+    stale: float = 0.15
+    """Penalty on a neighbour first seen (and passed over) from an earlier waypoint."""
+    approach_gain: float = 0.75
+    """Step to a neighbour this many metres nearer a confirmed target before stopping."""
+
+    # --- visual queries (orchestrator)
+    focus_half_width: float = 15.0
+    """Half width in degrees of a query's focus region around an object."""
+    focus_below: float = 25.0
+    """The focus region starts this many degrees below the object."""
+    focus_height: float = 50.0
+    """Height in degrees of a focus region."""
+    near_target: float = 3.5
+    """An object of the stop target's category this close is worth a look at any point of the route."""
+
+    # --- scanner and perceivers
+    captions: bool = True
+    """The scanner also reports caption nouns in text worlds."""
+    down_distance: float = 2.5
+    """Metres given to a noun of a ``down:`` caption (a view pitched 30° down meets the floor there)."""
+    describe_max_pixels: int = 250_000
+    """Pixel budget of the passive (w/o PP) describer."""
+    material_min_pixels: int = 400
+    """The describer reports a material only for objects at least this many pixels large."""
+
+    def __post_init__(self) -> None:
+        for f in fields(self):
+            v = getattr(self, f.name)
+            if isinstance(v, float) and not math.isfinite(v):
+                raise ValueError(f"OfflineSettings.{f.name} must be finite, got {v}")
+        checks = {
+            "margin": self.margin >= 0,
+            "overrun": self.overrun >= 0,
+            "describe_max_pixels": self.describe_max_pixels >= 1,
+            "reached": self.reached > 0,
+            "value_ceiling": 0.0 <= self.value_floor < self.value_ceiling <= 1.0,
+            "search_min_moves": self.search_min_moves >= 0,
+            "room_sectors": self.room_sectors >= 1,
+        }
+        for name, ok in checks.items():
+            if not ok:
+                raise ValueError(f"OfflineSettings.{name} has a bad value: {getattr(self, name)!r}")
+
+    def with_(self, **changes: Any) -> OfflineSettings:
+        """A copy with ``changes`` (field names); an unknown name raises ``ValueError``."""
+        unknown = set(changes) - {f.name for f in fields(self)}
+        if unknown:
+            raise ValueError(f"unknown OfflineSettings field(s): {', '.join(sorted(unknown))}")
+        return replace(self, **changes)
+
+
+DEFAULT = OfflineSettings()
+"""The tuned defaults."""
