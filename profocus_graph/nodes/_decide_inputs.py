@@ -78,6 +78,7 @@ def _base(state: ProFocusState, ctx: Context) -> dict[str, Any]:
         "trajectory": history_of(state),
         "objects": objects_of(state),
         "answers": answers_of(state),
+        "room": perception_of(ctx.require_env()).observation.room,
     }
 
 
@@ -102,6 +103,7 @@ async def _top_k(state: ProFocusState, ctx: Context, bank: MemoryBank) -> Prepar
                 waypoint=vp,
                 label=labels.get(vp, vp),
                 heading=adj.heading if adj else None,
+                elevation=adj.elevation if adj else None,
                 distance=round(p["distance"], 2),
                 semantic_value=round(p["q"], 3),
                 path_value=round(p["v_path"], 3),
@@ -144,6 +146,7 @@ async def _all_candidates(state: ProFocusState, ctx: Context, bank: MemoryBank) 
                 waypoint=vp,
                 label=labels.get(vp, vp),
                 heading=adj.heading if adj else None,
+                elevation=adj.elevation if adj else None,
                 distance=round(dist.get(vp, math.inf), 2),
                 semantic_value=None if node is None else round(node["q"], 3),
                 path=tuple(labels.get(v, v) for v in (*route, vp)) if node is not None else (),
@@ -198,7 +201,9 @@ async def _navgpt(state: ProFocusState, ctx: Context, bank: MemoryBank) -> Prepa
     current = f"Current viewpoint {label}:\n" + "\n".join(ng.direction_block(heading, texts, objects, navigable))
     history = _navgpt_history(await bank.acontexts(), current, ctx.navgpt_history_chars)
     cands = tuple(
-        DecisionCandidate(waypoint=c.waypoint, label=c.label, heading=c.heading, distance=c.distance)
+        DecisionCandidate(
+            waypoint=c.waypoint, label=c.label, heading=c.heading, elevation=c.elevation, distance=c.distance
+        )
         for c in candidates_of(state)
     )
     near = {c.waypoint for c in cands} | {obs.viewpoint}
@@ -257,7 +262,13 @@ async def _mapgpt(state: ProFocusState, ctx: Context, bank: MemoryBank) -> Prepa
         options[c.viewpoint] = mg.option_text(word, p["place"], has_image=p["place"] != 0 and _has_view(p))
         a = adjacent[c.viewpoint]
         cands.append(
-            DecisionCandidate(waypoint=c.viewpoint, label=str(p["place"]), heading=a.heading, distance=a.distance)
+            DecisionCandidate(
+                waypoint=c.viewpoint,
+                label=str(p["place"]),
+                heading=a.heading,
+                elevation=a.elevation,
+                distance=a.distance,
+            )
         )
     stop_allowed = state["step"] >= ctx.stop_after
     lines, images, lost = await _place_images(places, bank)

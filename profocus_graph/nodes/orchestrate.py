@@ -19,7 +19,15 @@ from langgraph.runtime import Runtime
 
 from profocus_graph.context import Context
 from profocus_graph.contracts import FULL_PANORAMA, OrchestratorInput, Sufficiency, VisualQuery
-from profocus_graph.nodes._common import RoleAnswer, answers_of, ask_role, candidates_of, history_of, objects_of
+from profocus_graph.nodes._common import (
+    RoleAnswer,
+    answers_of,
+    ask_role,
+    candidates_of,
+    history_of,
+    objects_of,
+    perception_of,
+)
 from profocus_graph.nodes.value import ask_values, value_input
 from profocus_graph.state import ProFocusState
 
@@ -51,6 +59,7 @@ def orchestrator_input(state: ProFocusState, ctx: Context) -> OrchestratorInput:
         query_history=answers_of(state),
         step=state["step"],
         max_queries=ctx.max_queries,
+        room=perception_of(ctx.require_env()).observation.room,
     )
 
 
@@ -174,7 +183,7 @@ async def _speculative(
         if more
         else None
     )
-    vinp = value_input(state) if ctx.speculate == "query+value" else None
+    vinp = value_input(state, ctx) if ctx.speculate == "query+value" else None
     values = ask_values(ctx, vinp, step=step, tag=f"v@q{asked}") if vinp is not None else None
     verdict, next_query, valued = await _gather(check, query, values)
     visit.keep(verdict)

@@ -23,6 +23,7 @@ from profocus_graph.nodes._common import (
     fallback_item,
     history_of,
     objects_of,
+    perception_of,
 )
 from profocus_graph.search import sanitise_value
 from profocus_graph.state import ProFocusState
@@ -73,7 +74,7 @@ def _valid_values(
     return values, fallbacks
 
 
-def value_input(state: ProFocusState) -> ValueInput | None:
+def value_input(state: ProFocusState, ctx: Context) -> ValueInput | None:
     """The input of eq. 7 for this step (None when there is no new waypoint to score)."""
     new = new_waypoints(state)
     if not new:
@@ -87,6 +88,7 @@ def value_input(state: ProFocusState) -> ValueInput | None:
         objects=objects_of(state),
         trajectory=history_of(state),
         step=state["step"],
+        room=perception_of(ctx.require_env()).observation.room,
     )
 
 
@@ -118,7 +120,7 @@ async def value(state: ProFocusState, runtime: Runtime[Context]) -> ValueUpdate:
     calls: list[dict[str, Any]] = []
     fallbacks: list[dict[str, Any]] = []
     values: dict[str, float] = {}
-    inp = value_input(state)
+    inp = value_input(state, ctx)
     if inp is not None:
         asked = _answered(state) or await ask_values(ctx, inp, step=step)
         values, repaired = _valid_values(asked.output, list(inp.new_waypoints), step=step, default=ctx.default_value)

@@ -39,12 +39,16 @@ from profocus_graph.contracts import Detection, ScanResult
 from profocus_graph.perception.directional_views import ViewSpec, view_box_to_panorama_box
 from profocus_graph.perception.geometry import (
     Box,
+    heading_deg_to_x,
     normalize_pano_box,
     pano_box_iomin,
     round_half_up,
     wrap_deg,
     y_to_elevation_deg,
 )
+
+_EDGE_PIXELS = 1.5
+"""A box edge this close (panorama pixels) to a view border was cut by it; pieces this close meet."""
 
 __all__ = [
     "MapEntry",
@@ -78,7 +82,7 @@ class MapEntry:
     heading: float
     """Degrees relative to the agent, (−180, 180], negative = left."""
     elevation: float | None = None
-    """Degrees of the box centre; None when unknown (text worlds)."""
+    """Degrees of the box centre, or the detector's own when it has no box; None when unknown."""
     depth: float | None = None
     """Metres, or None when unknown."""
     view_index: int | None = None
@@ -174,7 +178,7 @@ def _entry(
         heading = box_heading_deg(box, panorama_size[0])  # type: ignore[index]
         elevation: float | None = box_elevation_deg(box, panorama_size[1])  # type: ignore[index]
     elif det.heading is not None:
-        heading, elevation = wrap_deg(det.heading), None
+        heading, elevation = wrap_deg(det.heading), det.elevation
     elif spec is not None:
         heading, elevation = spec.heading, None  # the detector only said "in this view"
     else:
@@ -227,6 +231,7 @@ def semantic_map_from_detections(
             overlap=merge_overlap,
             heading_tolerance=merge_heading,
             depth_tolerance=merge_depth,
+            panorama_height=panorama_size[1] if panorama_size else None,
         )
     return sort_entries(entries)
 
@@ -234,6 +239,59 @@ def semantic_map_from_detections(
 def _centrality(entry: MapEntry, by_index: dict[int, ViewSpec]) -> float:
     spec = by_index.get(entry.view_index) if entry.view_index is not None else None
     return abs(wrap_deg(entry.heading - spec.heading)) if spec is not None else 0.0
+
+
+def _cut_sides(entry: MapEntry, by_index: dict[int, ViewSpec], width: int | None) -> tuple[bool, bool]:
+    """Whether the entry's panorama box ends at its view's left / right edge (within a pixel): the
+    view cut the object there, so the object goes on beyond."""
+    spec = by_index.get(entry.view_index) if entry.view_index is not None else None
+    if entry.box is None or spec is None or width is None:
+        return False, False
+    x1, _, x2, _ = entry.box
+    left = heading_deg_to_x(spec.heading_from, width)
+    right = heading_deg_to_x(spec.heading_to, width)
+
+    def near(x: float, edge: float) -> bool:
+        d = (x - edge) % width
+        return min(d, width - d) <= _EDGE_PIXELS
+
+    return near(x1, left), near(x2, right)
+
+
+def _shifted(anchor: Box, box: Box, width: int) -> Box:
+    """``box`` moved by −F, 0 or +F to the placement whose centre is nearest ``anchor``'s (the seam is no edge)."""
+    centre, mid = (anchor[0] + anchor[2]) / 2.0, (box[0] + box[2]) / 2.0
+    shift = min((0, -width, width), key=lambda sh: abs(mid + sh - centre))
+    return (box[0] + shift, box[1], box[2] + shift, box[3])
+
+
+def _pieces(a: MapEntry, b: MapEntry, by_index: dict[int, ViewSpec], width: int | None) -> bool:
+    """Two boxes of one label that meet (or overlap) where a view border cut one of them: the two
+    pieces of one object wider than the overlap of the views."""
+    if width is None or a.box is None or b.box is None or a.label.lower() != b.label.lower():
+        return False
+    sb = _shifted(a.box, b.box, width)
+    if min(a.box[3], sb[3]) - max(a.box[1], sb[1]) <= 0:
+        return False  # no shared rows
+    a_cut, b_cut = _cut_sides(a, by_index, width), _cut_sides(b, by_index, width)
+    if sb[0] >= a.box[0]:  # b lies to the right of a: a's right edge meets b's left edge
+        meets = sb[0] - a.box[2] <= _EDGE_PIXELS
+        return meets and (a_cut[1] or b_cut[0])
+    meets = a.box[0] - sb[2] <= _EDGE_PIXELS
+    return meets and (a_cut[0] or b_cut[1])
+
+
+def _union(keeper: MapEntry, others: Sequence[MapEntry], width: int, height: int | None) -> MapEntry:
+    """The keeper with the box holding every piece, and the heading (eq. 2) and elevation of that box."""
+    x1, y1, x2, y2 = keeper.box  # type: ignore[misc]
+    for o in others:
+        if o.box is None:
+            continue
+        ox1, oy1, ox2, oy2 = _shifted(keeper.box, o.box, width)  # type: ignore[arg-type]
+        x1, y1, x2, y2 = min(x1, ox1), min(y1, oy1), max(x2, ox2), max(y2, oy2)
+    box = normalize_pano_box((x1, y1, min(x2, x1 + width), y2), width)
+    elevation = box_elevation_deg(box, height) if height is not None else keeper.elevation
+    return replace(keeper, box=box, heading=box_heading_deg(box, width), elevation=elevation)
 
 
 def _same_object(
@@ -248,6 +306,33 @@ def _same_object(
     return a.depth is None or b.depth is None or abs(a.depth - b.depth) <= depth_tolerance
 
 
+def _cluster(
+    entries: Sequence[MapEntry],
+    by_index: dict[int, ViewSpec],
+    width: int | None,
+    tolerances: tuple[float, float, float],
+) -> list[tuple[MapEntry, set[int | None], list[MapEntry]]]:
+    """Entries grouped into objects, most central first; each group is (keeper, views, the others)."""
+    order = sorted(
+        range(len(entries)), key=lambda i: (_centrality(entries[i], by_index), entries[i].view_index or 0, i)
+    )
+    clusters: list[tuple[MapEntry, set[int | None], list[MapEntry]]] = []
+    for i in order:
+        e = entries[i]
+        for keeper, seen, others in clusters:
+            if e.view_index in seen:
+                continue
+            if _same_object(keeper, e, width, *tolerances) or any(
+                _pieces(m, e, by_index, width) for m in (keeper, *others)
+            ):
+                seen.add(e.view_index)
+                others.append(e)
+                break
+        else:
+            clusters.append((e, {e.view_index}, []))
+    return clusters
+
+
 def merge_duplicates(
     entries: Sequence[MapEntry],
     *,
@@ -256,6 +341,7 @@ def merge_duplicates(
     overlap: float = 0.5,
     heading_tolerance: float = 2.0,
     depth_tolerance: float = 0.5,
+    panorama_height: int | None = None,
 ) -> list[MapEntry]:
     """Merge the entries that are one object seen from several views.
 
@@ -265,27 +351,23 @@ def merge_duplicates(
     their depths (when both known) by at most ``depth_tolerance`` metres. Entries from one view are
     never merged with each other: a detector that reports two chairs side by side means two.
 
+    An object wider than the views' overlap (a long sofa, a kitchen counter) reaches past both
+    edges of a view: each view sees a *piece*, cut by its border. Two boxes of one label that meet
+    or overlap at a view border that cut one of them (the box ends within a pixel of it) are pieces
+    of one object too, whatever their overlap; the merged entry gets the box holding all its pieces,
+    and the heading (eq. 2) and elevation of that box.
+
     The kept entry is the most central (smallest angle between its heading and its view's centre);
     attributes and depth it lacks are taken from the first duplicate that has them.
     """
     by_index = {s.index: s for s in views or ()}
-    order = sorted(
-        range(len(entries)), key=lambda i: (_centrality(entries[i], by_index), entries[i].view_index or 0, i)
-    )
-    clusters: list[tuple[MapEntry, set[int | None], list[MapEntry]]] = []
-    for i in order:
-        e = entries[i]
-        for keeper, seen, others in clusters:
-            if e.view_index not in seen and _same_object(
-                keeper, e, panorama_width, overlap, heading_tolerance, depth_tolerance
-            ):
-                seen.add(e.view_index)
-                others.append(e)
-                break
-        else:
-            clusters.append((e, {e.view_index}, []))
+    width = panorama_width
+    clusters = _cluster(entries, by_index, width, (overlap, heading_tolerance, depth_tolerance))
     merged = []
     for keeper, _, others in clusters:
+        group = (keeper, *others)
+        if width is not None and keeper.box is not None and any(any(_cut_sides(e, by_index, width)) for e in group):
+            keeper = _union(keeper, others, width, panorama_height)
         if not keeper.attributes:
             keeper = replace(keeper, attributes=next((o.attributes for o in others if o.attributes), ()))
         if keeper.depth is None:

@@ -14,7 +14,7 @@ import pytest
 
 PKG = Path(__file__).resolve().parents[2] / "profocus_graph"
 MAX_FUNCTION_LINES = 80
-PENDING_SPLIT = {"profocus_graph.roles.offline.decider.decide"}
+PENDING_SPLIT: set[str] = set()
 """Being split on the offline-roles branch (issue 18); this set must be empty when that lands."""
 
 

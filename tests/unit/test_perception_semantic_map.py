@@ -143,6 +143,30 @@ def test_an_object_cut_at_a_views_edge_still_merges_with_its_whole_box():
     assert e.view_index == 5 and abs(e.box[2] - box[2]) <= 1
 
 
+def test_pieces_of_one_wide_object_merge_across_view_borders_into_the_whole_box():
+    # a counter from −80° to +20° (x 569 … 1138): wider than the views' 45° overlap, so view 5
+    # (0° … 90°) sees only its right end, cut at its left border at 0°, which overlaps nothing of
+    # view 3's piece (−80° … 0°, cut at its right border): two pieces, one object
+    box = (569, 450, 1138, 560)
+    results = seen_by(box, label="counter")
+    assert [r.view_index for r in results] == [2, 3, 4, 5]
+    (e,) = semantic_map_from_detections(results, views=SPECS, panorama_size=PANO)
+    assert abs(e.box[0] - 569) <= 1 and abs(e.box[2] - 1138) <= 1
+    assert e.heading == pytest.approx(180.0 * (569 + 1138 - 2048) / 2048, abs=0.2)  # −29.97°, not view 3's −40°
+
+
+def test_two_objects_that_only_touch_are_not_pieces_of_one():
+    # two sofas side by side, each whole in its view (no border cuts either): two entries
+    left = panorama_box_to_view_box(SPECS[3], (683, 450, 910, 560), PANO)  # −60° … −20°, inside view 3
+    right = panorama_box_to_view_box(SPECS[4], (910, 450, 1024, 560), PANO)  # −20° … 0°, inside view 4
+    results = [
+        ScanResult(view_index=3, detections=(Detection(label="sofa", box=left),)),
+        ScanResult(view_index=4, detections=(Detection(label="sofa", box=right),)),
+    ]
+    entries = semantic_map_from_detections(results, views=SPECS, panorama_size=PANO)
+    assert [round(e.heading) for e in entries] == [-40, -10]
+
+
 def test_an_object_behind_the_agent_merges_across_the_seam():
     box = (2000, 450, 2096, 560)  # 171.6° … −171.6°, through ±180
     results = seen_by(box, label="door")
