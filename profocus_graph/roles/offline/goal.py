@@ -59,7 +59,8 @@ TASK_VERBS: frozenset[str] = frozenset(
     relocate rinse dry tuck unlock lock lower raise roll sort switch turn blow make look
     restock dispose discard pour squeeze hug smell read count photograph reposition retrieve
     deliver return swap steady dim brighten repair unload load unpack pack unstack prop tilt
-    lean flatten smooth spin cover uncover borrow slide replenish drain change gaze wipe""".split()
+    lean flatten smooth spin cover uncover borrow slide replenish drain change gaze wipe level
+    remake""".split()
 )
 """Verbs that act on the target object (hand-written; *turn* and *switch* count with on/off)."""
 
@@ -88,7 +89,9 @@ PART_WORDS: frozenset[str] = frozenset(
 )
 """Nouns that name a part of another object (*the castors on the chair*): the whole is looked for too."""
 _VERB_CUES = frozenset("and then please to kindly also now can could you i want need would like go".split())
-_NON_OBJECTS = frozenset("way path room floor level area spot place thing things stuff".split())
+_NON_OBJECTS = frozenset(
+    "way path room floor level area spot place thing things stuff left right turn sharp step few branch look seat".split()
+)
 _VERTICAL_UP = re.compile(r"\b(upstairs|go(ing)? up|climb|ascend|walk up|head up|up the stairs|up one level)\b")
 _VERTICAL_DOWN = re.compile(r"\b(downstairs|go(ing)? down the stairs|descend|walk down the stairs|down one level)\b")
 
@@ -104,7 +107,7 @@ def singular(word: str) -> str:
         return w[:-3] + "f"
     if w.endswith(("ches", "shes", "xes", "sses", "zes")):
         return w[:-2]
-    if w.endswith("s") and w not in ("clothes", "glasses", "scissors", "stairs", "pants", "shorts"):
+    if w.endswith("s") and w not in ("clothes", "scissors", "stairs", "pants", "shorts"):
         return w[:-1]
     return w
 
@@ -184,7 +187,7 @@ def _phrase(words: list[str], start: int) -> tuple[Phrase | None, int]:
         if w == "of" and not kept and i > start and words[i - 1] in _DETERMINERS:
             i += 1
             continue  # all of the shoes
-        if w in _BOUNDARIES and (kept or w not in _PARTICLES):
+        if (w in _BOUNDARIES and (kept or w not in _PARTICLES)) or (kept and w in _PARTICLES):
             break
         if w in ("light", "dark") and nxt in COLOURS:
             pass  # light blue
@@ -287,13 +290,7 @@ def parse_goal(text: str) -> Goal:
             fallback, end = True, j
     whole = _whole(words, target, end) if target is not None else None
     rooms = _rooms(words)
-    room = None
-    if rooms:
-        # the room named last before the target's task verb, else the first one after it
-        at = end if target is not None else len(words)
-        before = [c for i, c in rooms if i < at]
-        after = [c for i, c in rooms if i >= at]
-        room = before[-1] if before else after[0]
+    room = rooms[0][1] if rooms else None  # the room gone to first: later ones only qualify it
     return Goal(
         target=target,
         whole=whole,

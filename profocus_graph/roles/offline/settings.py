@@ -73,7 +73,7 @@ class OfflineSettings:
     """Metres within which a landmark counts as reached (R2R success is 3 m)."""
     room_sectors: int = 3
     """Caption room nouns in at least this many of the 8 sectors around the agent name its room."""
-    room_objects: int = 0
+    room_objects: int = 2
     """Objects typical of one room (a toilet and a bathtub) seen within ``reached`` m name the room,
     when captions do not."""
     turn_share: float = 0.5
@@ -94,7 +94,7 @@ class OfflineSettings:
     """Towards a door when leaving a room (and against the room's own nouns)."""
     w_stairs: float = 0.25
     """Towards a waypoint climbing / descending the way the clause says."""
-    w_stairs_seen: float = 0.0
+    w_stairs_seen: float = 0.15
     """Towards stairs seen above (*up*) or below (*down*) the horizon when the clause takes stairs."""
     w_back: float = 0.12
     """Against a waypoint behind the agent after step 0, unless the clause turns around."""
@@ -130,8 +130,10 @@ class OfflineSettings:
     """Highest semantic value."""
 
     # --- object search (REVERIE-style goals)
-    search_max_cues: int = -1
-    """An instruction with a task verb (*clean the sink*) and at most this many turn cues is a search."""
+    search_max_cues: int = 1
+    """An instruction naming an object to find with at most this many turn cues may be a search (−1: never)."""
+    search_max_clauses: int = 2
+    """A search has one clause, or at most this many with a task verb (*go to the bathroom and clean the sink*)."""
     search_min_moves: int = 2
     """Do not stop at a sighting of the target before this many moves."""
     search_budget: float = 9.0

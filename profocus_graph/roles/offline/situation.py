@@ -7,8 +7,11 @@ finds the current clause (:func:`~.grounding.track_progress`). The orchestrator,
 the decider all build it from their contract inputs, so they agree on where the agent is.
 
 **Search or route.** An instruction is an *object search* (REVERIE style: *go to the bathroom and
-clean the sink*) when it has a task verb acting on an object (:func:`~.goal.parse_goal`) and at most
-``search_max_cues`` turn cues; otherwise it is a *route* (R2R style) to follow clause by clause.
+clean the sink*) when it names an object to find (:func:`~.goal.parse_goal`), gives at most
+``search_max_cues`` turn cues, and is either a single clause or at most ``search_max_clauses``
+clauses with a task verb acting on the object; otherwise it is a *route* (R2R style) to follow
+clause by clause. (On 1,000 training instructions of each: 99 % of REVERIE's are searches and 1 %
+of R2R's.)
 """
 
 from __future__ import annotations
@@ -64,7 +67,9 @@ def situation(
     parsed = parse_instruction(instruction, settings)
     goal = parse_goal(instruction)
     ev = evidence_of(objects, answers, current_room(room, trajectory, step), settings)
-    search = not goal.empty and goal.task is not None and parsed.turn_cues <= settings.search_max_cues
+    n = len(parsed.clauses)
+    short = n == 1 or (goal.task is not None and n <= settings.search_max_clauses)
+    search = not goal.empty and short and parsed.turn_cues <= settings.search_max_cues
     return Situation(
         parsed=parsed,
         goal=goal,

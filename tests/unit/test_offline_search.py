@@ -1,0 +1,143 @@
+"""Object search on hand-made contract inputs: where to look, what to ask, when the target is in sight."""
+
+from __future__ import annotations
+
+import pytest
+
+from profocus_graph.contracts import (
+    CandidateInfo,
+    DecideInput,
+    DecisionCandidate,
+    FocusRegion,
+    OrchestratorInput,
+    PerceiveInput,
+    QueryAnswer,
+    StepSummary,
+    ValueInput,
+    ViewObject,
+)
+from profocus_graph.roles.offline import DEFAULT, offline_roles
+
+ROLES = offline_roles()
+TASK = "Go to the bathroom and clean the sink."
+
+
+def _traj(n: int) -> tuple[StepSummary, ...]:
+    return tuple(StepSummary(step=i, waypoint=f"vp{i}", label=f"W{i}", turn=0.0) for i in range(n))
+
+
+def _cands() -> tuple[DecisionCandidate, ...]:
+    return (
+        DecisionCandidate(waypoint="a", label="W7", heading=0.0, distance=2.0),
+        DecisionCandidate(waypoint="b", label="W8", heading=90.0, distance=2.0),
+    )
+
+
+def _decide(step: int, *, objects=(), answers=(), room=None, candidates=None):
+    inp = DecideInput(
+        instruction=TASK,
+        trajectory_caption="",
+        current_context="",
+        candidates=candidates or _cands(),
+        step=step,
+        trajectory=_traj(step),
+        objects=tuple(objects),
+        answers=tuple(answers),
+        room=room,
+    )
+    return ROLES["decider"].invoke(inp)
+
+
+SINK = ViewObject(name="sink", heading=30.0, distance=1.8)
+SEEN = QueryAnswer(query="Is the sink at right 30° the sink?", region=None, answer="I see a sink.", objects=(SINK,))
+
+
+def test_search_stops_where_perception_confirms_the_target():
+    d = _decide(DEFAULT.search_min_moves + 1, objects=(SINK,), answers=(SEEN,))
+    assert d.action == "stop" and "sink is in sight" in d.reason
+
+
+def test_search_does_not_stop_for_a_sighting_too_early_or_without_it():
+    assert _decide(DEFAULT.search_min_moves - 1, objects=(SINK,), answers=(SEEN,)).action == "move"
+    nothing = QueryAnswer(
+        query="Is the sink at right 30° the sink?",
+        region=None,
+        answer="I see a towel.",
+        objects=(ViewObject(name="towel", heading=30.0, distance=1.0),),
+    )
+    # the map (a caption) says sink, but perception looked and saw none: move on
+    assert _decide(DEFAULT.search_min_moves + 1, objects=(SINK,), answers=(nothing,)).action == "move"
+
+
+def test_a_sighting_in_the_wrong_room_stops_only_late():
+    early, late = DEFAULT.search_min_moves + 1, DEFAULT.search_room_confirm
+    assert early < late
+    assert _decide(early, objects=(SINK,), answers=(SEEN,), room="kitchen").action == "move"
+    assert _decide(late, objects=(SINK,), answers=(SEEN,), room="kitchen").action == "stop"
+    assert _decide(early, objects=(SINK,), answers=(SEEN,), room="bathroom").action == "stop"
+
+
+def test_search_stops_at_its_budget():
+    d = _decide(int(DEFAULT.search_budget))
+    assert d.action == "stop" and "not found" in d.reason
+
+
+def _values(objects, headings=(-90.0, 0.0, 90.0), step=1):
+    inp = ValueInput(
+        instruction=TASK,
+        trajectory_caption="",
+        semantic_map=(),
+        answers=(),
+        new_waypoints=tuple(
+            CandidateInfo(waypoint=f"n{i}", label=f"W{i}", heading=h, distance=2.0) for i, h in enumerate(headings)
+        ),
+        objects=tuple(objects),
+        trajectory=_traj(step),
+        step=step,
+    )
+    return {v.waypoint: v.value for v in ROLES["value"].invoke(inp).values}
+
+
+def test_search_values_go_towards_the_goal_room_and_the_target():
+    s = DEFAULT
+    plain = _values(())
+    assert plain["W1"] > plain["W0"] == plain["W2"]  # nothing to go by: ahead, after step 0
+    room = _values((ViewObject(name="bathroom", heading=-90.0),))
+    assert room["W0"] - plain["W0"] == pytest.approx(s.w_search_room)  # the room named right that way
+    toilet = _values((ViewObject(name="toilet", heading=90.0, distance=3.0),))
+    assert toilet["W2"] - plain["W2"] == pytest.approx(s.w_search_room_object)  # its furniture
+    sink = _values((ViewObject(name="bathroom sink", heading=90.0, distance=3.0),))
+    assert sink["W2"] - plain["W2"] == pytest.approx(s.w_search_room_object + s.w_search_target)
+
+
+def test_search_query_looks_at_each_possible_target_once():
+    inp = OrchestratorInput(
+        instruction=TASK,
+        trajectory_caption="",
+        semantic_map=(),
+        objects=(SINK, ViewObject(name="towel", heading=-20.0, distance=1.0)),
+        candidates=(),
+        step=2,
+    )
+    q = ROLES["query"].invoke(inp)
+    assert q.query == "Is the sink at right 30° the sink? What is next to it?"
+    assert q.region == FocusRegion(heading_from=15.0, heading_to=45.0, elevation_from=-25.0, elevation_to=25.0)
+    asked = QueryAnswer(query=q.query, region=q.region, answer="I see a sink.", objects=(SINK,))
+    assert ROLES["query"].invoke(inp.model_copy(update={"query_history": (asked,)})).query is None
+
+
+def test_text_perceiver_answers_object_queries_from_the_annotations_only():
+    inp = PerceiveInput(
+        query="Is the bath cabinet at right 30° the cabinet? What is next to it?",
+        region=FocusRegion(heading_from=15.0, heading_to=45.0),
+        annotations=(
+            ViewObject(name="bath cabinet", heading=30.0, distance=1.5),
+            ViewObject(name="towel", heading=40.0, distance=1.2),
+        ),
+        captions=("from 0 to 45 degrees: down: a white cabinet and a sink in a bathroom",),
+    )
+    out = ROLES["perceiver"].invoke(inp)
+    assert [(o.name, o.attributes) for o in out.objects] == [("bath cabinet", ("white",)), ("towel", ())]
+    none = inp.model_copy(update={"annotations": (), "query": "Is the sink at right 30° the sink?"})
+    # the caption mentions a sink, but nothing is annotated there: no object is reported
+    assert ROLES["perceiver"].invoke(none).objects == ()
