@@ -290,13 +290,12 @@ def _dc(label, heading, score=None, sem=None, adjacent=True, distance=2.0, waypo
 
 
 def test_decider_stops_when_the_stop_target_is_close_in_the_last_clause():
-    d = _decide(
-        "Walk forward and stop at the sofa.",
-        [_dc("W5", 0.0, 0.6, 0.6)],
-        step=3,
-        objects=(ViewObject(name="sofa", heading=20.0, distance=1.5),),
-    )
+    # expected moves: length_prior 6 + length_shrink 0.4 · (1 − 6) = 4; stopping needs 0.8 · 4 = 3.2 moves
+    sofa = (ViewObject(name="sofa", heading=20.0, distance=1.5),)
+    d = _decide("Walk forward and stop at the sofa.", [_dc("W5", 0.0, 0.6, 0.6)], step=4, objects=sofa)
     assert d.action == "stop" and "sofa" in d.reason
+    early = _decide("Walk forward and stop at the sofa.", [_dc("W5", 0.0, 0.6, 0.6)], step=3, objects=sofa)
+    assert early.action == "move"
 
 
 def test_decider_moves_on_while_the_target_is_far():
@@ -435,3 +434,33 @@ def test_decider_steps_next_to_a_confirmed_target_before_stopping():
     assert (d.action, d.waypoint) == ("move", "W3")  # 2 m towards the chair leaves it ~0.4 m away
     far = inp.model_copy(update={"candidates": (_dc("W4", 120.0, 0.5, 0.5),)})
     assert ROLES["decider"].invoke(far).action == "stop"
+
+
+# --------------------------------------------------------------------------- rooms and stairs
+def test_entering_a_room_is_confirmed_on_arrival_when_the_environment_names_it():
+    from profocus_graph.roles.offline.situation import situation
+
+    text = "Walk down the hallway into the kitchen. Turn left and stop by the sink."
+    blind = situation(text, (), (), (_step(0),), 1)
+    told = situation(text, (), (), (_step(0),), 1, room="kitchen")
+    assert blind.progress.clause == 0  # without the room the clause is still "walk into the kitchen"
+    assert told.progress.clause == 1  # with it, "enter the kitchen" is done on entering
+
+
+def test_leaving_a_room_for_another_is_done_in_the_other():
+    from profocus_graph.roles.offline.situation import situation
+
+    text = "Leave the kitchen for the hallway. Turn left and stop by the sink."
+    traj = (StepSummary(step=0, waypoint="vp0", label="W0", turn=0.0, room="kitchen"),)
+    assert situation(text, (), (), traj, 1, room="kitchen").progress.clause == 0
+    assert situation(text, (), (), traj, 1, room="hallway").progress.clause == 1
+
+
+def test_at_the_top_of_the_stairs_means_no_neighbour_climbs_any_more():
+    text = "Walk up the stairs and stop at the top of the stairs."
+    stairs = (ViewObject(name="stairs", heading=0.0, distance=1.0),)
+    climbing = DecisionCandidate(waypoint="up", label="W5", heading=10.0, elevation=25.0, distance=1.5)
+    level = DecisionCandidate(waypoint="flat", label="W6", heading=-90.0, elevation=0.0, distance=2.0)
+    d = _decide(text, [level, climbing], step=4, objects=stairs)
+    assert (d.action, d.waypoint) == ("move", "W5") and "stairs go on up" in d.reason
+    assert _decide(text, [level], step=4, objects=stairs).action == "stop"

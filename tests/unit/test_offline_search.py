@@ -59,6 +59,10 @@ def test_search_stops_where_perception_confirms_the_target():
 
 def test_search_does_not_stop_for_a_sighting_too_early_or_without_it():
     assert _decide(DEFAULT.search_min_moves - 1, objects=(SINK,), answers=(SEEN,)).action == "move"
+    # in the goal's room a sighting counts earlier
+    early = DEFAULT.search_early_moves
+    assert _decide(early, objects=(SINK,), answers=(SEEN,), room="bathroom").action == "stop"
+    assert _decide(early - 1, objects=(SINK,), answers=(SEEN,), room="bathroom").action == "move"
     nothing = QueryAnswer(
         query="Is the sink at right 30° the sink?",
         region=None,

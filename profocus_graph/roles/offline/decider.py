@@ -7,9 +7,9 @@ knobs are fields of :class:`~.settings.OfflineSettings`.
 **Stop** (never at step 0 unless the instruction is empty). For an object search
 (:attr:`~.situation.Situation.search`):
 
-1. the target is in sight (:func:`~.search.sightings`) after ``search_min_moves`` moves, and the
-   agent is not known to be in a room other than the goal's — or ``search_room_confirm`` moves
-   have been made;
+1. the target is in sight (:func:`~.search.sightings`) and the agent is in the goal's room, after
+   ``search_early_moves`` moves; or not known to be in another room, after ``search_min_moves``;
+   or wherever it is, after ``search_room_confirm``;
 2. ``search_budget`` moves have been made, or the step cap is one move away.
 
 For a route:
@@ -19,7 +19,9 @@ For a route:
    expected moves — unless a neighbour is at least ``approach_gain`` m nearer that object, which
    the agent then steps to first (*stop next to the red chair* means the nearest spot);
 1. the agent is in the last clause that moves, or past it, after ``min_fraction`` of the expected
-   moves, and the stop target is reached — an object matching it at least ``match_plausible``
+   moves — and, when the route ends at the top (bottom) of the stairs, no neighbour climbs
+   (descends) any more, else the agent steps on to the one most ahead — and the stop target is
+   reached — an object matching it at least ``match_plausible``
    within ``reached`` metres, or the agent in the target room — and, when the instruction puts the
    target in a room (*go to the bathroom and clean the sink*), the agent in that room;
 2. every clause is spent and no candidate is promising (best value below ``promising``; 0 by
@@ -51,6 +53,7 @@ higher ``semantic_value``, then the shorter distance, then the label.
 from __future__ import annotations
 
 import math
+import re
 from collections.abc import Sequence
 
 from langchain_core.runnables import RunnableConfig
@@ -58,6 +61,7 @@ from langchain_core.runnables import RunnableConfig
 from profocus_graph.contracts import CallRecord, DecideInput, Decision, DecisionCandidate
 from profocus_graph.roles.base import Role
 from profocus_graph.roles.offline.grounding import in_room, match, target_reached, target_room
+from profocus_graph.roles.offline.instructions import ParsedInstruction
 from profocus_graph.roles.offline.search import in_goal_room, sightings
 from profocus_graph.roles.offline.semantic_value import waypoint_value
 from profocus_graph.roles.offline.settings import DEFAULT, OfflineSettings
@@ -106,15 +110,45 @@ def _approach(target, sit: Situation, candidates: Sequence[DecisionCandidate]) -
 def _search_stop(inp: DecideInput, sit: Situation) -> Decision | None:
     s = sit.settings
     seen = sightings(sit)
-    if seen and inp.step >= s.search_min_moves:
+    if seen and inp.step >= s.search_early_moves:
         m, o = seen[0]
-        wrong_room = in_goal_room(sit) is False
-        if not wrong_room or inp.step >= s.search_room_confirm:
+        room = in_goal_room(sit)
+        # early, only in the goal's room; then anywhere but another room; late, anywhere
+        if room or (room is None and inp.step >= s.search_min_moves) or inp.step >= s.search_room_confirm:
             where = f" in the {sit.evidence.room}" if sit.evidence.room else ""
             return Decision(action="stop", reason=f"the {o.name} is in sight{where} (match {m:.2f})")
     if inp.step >= s.search_budget or inp.step >= inp.max_steps - 1:
         return Decision(action="stop", reason=f"{inp.step} moves made searching; the target was not found")
     return None
+
+
+def _stairs_goal(parsed: ParsedInstruction) -> str | None:
+    """``up`` / ``down`` when the route ends on stairs (*walk up the stairs and stop at the top*)."""
+    target = parsed.stop_target
+    if parsed.empty or (target is not None and target.category != "stairs"):
+        return None
+    vertical = next((c.vertical for c in reversed(parsed.clauses) if c.vertical), None)
+    end = parsed.clauses[-1].text
+    if re.search(r"\btop\b", end) or (vertical == "up" and not re.search(r"\bbottom\b", end)):
+        return "up"
+    return "down" if vertical == "down" else None
+
+
+def _stairs_left(sit: Situation, candidates: Sequence[DecisionCandidate]) -> DecisionCandidate | None:
+    """The neighbour most ahead that still climbs (descends) when the route ends at the top (bottom)
+    of the stairs: the stairs are not done while one goes on."""
+    want, climb = _stairs_goal(sit.parsed), sit.settings.climb
+    if want is None:
+        return None
+    on = [
+        c
+        for c in candidates
+        if c.adjacent
+        and c.heading is not None
+        and c.elevation is not None
+        and (c.elevation > climb if want == "up" else c.elevation < -climb)
+    ]
+    return min(on, key=lambda c: (abs(c.heading), c.label)) if on else None
 
 
 def _route_stop(inp: DecideInput, sit: Situation, best: float) -> Decision | None:
@@ -129,6 +163,9 @@ def _route_stop(inp: DecideInput, sit: Situation, best: float) -> Decision | Non
             return Decision(action="move", waypoint=closer.label, reason=reason)
         return Decision(action="stop", reason=f"the {target.text} is here, attributes confirmed")
     if progress.in_final or progress.exhausted:
+        more = _stairs_left(sit, inp.candidates) if inp.step < expected + s.overrun else None
+        if more is not None:
+            return Decision(action="move", waypoint=more.label, reason=f"the stairs go on {_stairs_goal(sit.parsed)}")
         if target is None:
             return Decision(action="stop", reason="the last clause is reached and it names no landmark")
         reached = target_reached(target, ev, s)

@@ -10,7 +10,8 @@ takes ``turn_share`` of a move, so the rest of that move goes to the next clause
 ends a clause early: a turn clause ends with a move that turns its way (within ``turn_match``
 degrees); a clause that goes *to* or *into* a landmark ends when the landmark is reached (an object
 within ``reached`` metres, or the agent in that room — the room it is in *now* counts, so *enter the
-kitchen* is done on entering it); an *exit* clause ends when the agent is out of that room. The
+kitchen* is done on entering it); an *exit* clause ends when the agent is out of the room it leaves
+(its first room) or in the room it goes to (*leave the kitchen for the hallway*). The
 pointer never moves back. (Knobs: :class:`~.settings.OfflineSettings`.)
 
 **Landmark matches** (:func:`match`). Same canonical category 1.0, a related one
@@ -236,9 +237,10 @@ def _clause_done(
         want = DIRECTION_HEADINGS[clause.direction]
         if abs(wrap_deg(turn - want)) <= s.turn_match:
             return True
-    if clause.relation == "exit":
-        rooms = [lm for lm in clause.landmarks if lm.room]
-        if rooms and entered_room is not None and not any(_in_room(lm, ev) for lm in rooms):
+    left = clause.left_room
+    if left is not None and entered_room is not None:
+        goes_to = [lm for lm in clause.landmarks if lm.room and lm is not left]
+        if not _in_room(left, ev) or any(_in_room(lm, ev) for lm in goes_to):
             return True
     if clause.relation in ("enter", "at", "towards") and clause.motion:
         for lm in clause.targets:

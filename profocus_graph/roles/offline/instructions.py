@@ -162,6 +162,14 @@ class Clause:
         """Landmarks the clause moves to (not those it only passes)."""
         return tuple(lm for lm in self.landmarks if not lm.passed)
 
+    @property
+    def left_room(self) -> Landmark | None:
+        """The room an *exit* clause leaves: its first room (*leave the kitchen for the hallway*,
+        *walk out of the office into the bathroom*); the rooms after it are where it goes."""
+        if self.relation != "exit":
+            return None
+        return next((lm for lm in self.landmarks if lm.room), None)
+
 
 @dataclass(frozen=True, slots=True)
 class ParsedInstruction:

@@ -19,7 +19,8 @@ landmarks of the clause     ``+w_landmark · m`` with ``m`` the best match of a 
                             clause's landmarks count half
 stop target                 ``+w_stop · m`` once the agent is in the last clause that moves
 exit / doors                leaving a room: ``+w_door`` towards a door, ``−w_door`` towards the
-                            room's own caption nouns
+                            caption nouns of the room it leaves (the clause's first room; the
+                            rooms after it, where it goes, count as landmarks)
 stairs                      *go up/down the stairs*: ``±w_stairs`` for a waypoint climbing /
                             descending (|elevation| > ``climb``) the right / wrong way, and
                             ``+w_stairs_seen`` towards stairs seen above / below the horizon
@@ -76,7 +77,7 @@ def _landmark_terms(
     v, reasons = 0.0, []
     if current is not None:
         for lm in current.landmarks:
-            if current.relation == "exit" and lm.room:
+            if lm is current.left_room:
                 continue
             m = landmark_in_direction(lm, heading, objects, s)
             if m > 0:
@@ -100,8 +101,8 @@ def _exit_terms(
     if _near(objects, heading, s.door_width, ("door", "arch")):
         v += s.w_door
         reasons.append("door that way")
-    rooms = [lm.category for lm in current.landmarks if lm.room and current.relation == "exit"]
-    if rooms and _near(objects, heading, s.room_width, rooms):
+    left = current.left_room
+    if left is not None and _near(objects, heading, s.room_width, (left.category,)):
         v -= s.w_door
         reasons.append("back into the room it leaves")
     return v, reasons

@@ -59,7 +59,7 @@ class OfflineSettings:
     """Extra moves for stairs."""
     budget_stop_cap: float = 1.0
     """A motion clause that also stops takes at most this many moves (and half a move less)."""
-    length_prior: float | None = 5.0
+    length_prior: float | None = 6.0
     """Prior route length in moves the clause budgets are shrunk towards (None: the raw sum)."""
     length_shrink: float = 0.4
     """Weight of the raw clause-budget sum against :attr:`length_prior`."""
@@ -134,8 +134,10 @@ class OfflineSettings:
     """An instruction naming an object to find with at most this many turn cues may be a search (−1: never)."""
     search_max_clauses: int = 2
     """A search has one clause, or at most this many with a task verb (*go to the bathroom and clean the sink*)."""
+    search_early_moves: int = 1
+    """A sighting of the target in the goal's room stops from this many moves on."""
     search_min_moves: int = 2
-    """Do not stop at a sighting of the target before this many moves."""
+    """A sighting of the target where the room is unknown stops from this many moves on."""
     search_budget: float = 9.0
     """Moves after which a search that has not seen its target stops anyway."""
     search_target: float = 0.8
@@ -214,7 +216,7 @@ class OfflineSettings:
             "describe_max_pixels": self.describe_max_pixels >= 1,
             "reached": self.reached > 0,
             "value_ceiling": 0.0 <= self.value_floor < self.value_ceiling <= 1.0,
-            "search_min_moves": self.search_min_moves >= 0,
+            "search_min_moves": 0 <= self.search_early_moves <= self.search_min_moves <= self.search_room_confirm,
             "room_sectors": self.room_sectors >= 1,
         }
         for name, ok in checks.items():

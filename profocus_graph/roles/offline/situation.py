@@ -8,8 +8,9 @@ the decider all build it from their contract inputs, so they agree on where the 
 
 **Search or route.** An instruction is an *object search* (REVERIE style: *go to the bathroom and
 clean the sink*) when it names an object to find (:func:`~.goal.parse_goal`), gives at most
-``search_max_cues`` turn cues, and is either a single clause or at most ``search_max_clauses``
-clauses with a task verb acting on the object; otherwise it is a *route* (R2R style) to follow
+``search_max_cues`` turn cues, and has either at most ``search_max_clauses`` clauses with a task
+verb acting on the object, or a single clause naming a room (*go to the lounge with the blue
+chair*); otherwise it is a *route* (R2R style) to follow
 clause by clause. (On 1,000 training instructions of each: 99 % of REVERIE's are searches and 1 %
 of R2R's.)
 """
@@ -68,7 +69,7 @@ def situation(
     goal = parse_goal(instruction)
     ev = evidence_of(objects, answers, current_room(room, trajectory, step), settings)
     n = len(parsed.clauses)
-    short = n == 1 or (goal.task is not None and n <= settings.search_max_clauses)
+    short = (goal.task is not None and n <= settings.search_max_clauses) or (n == 1 and goal.room is not None)
     search = not goal.empty and short and parsed.turn_cues <= settings.search_max_cues
     return Situation(
         parsed=parsed,
