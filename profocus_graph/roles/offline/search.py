@@ -21,7 +21,9 @@ at the map's candidates and answers from what is really there), else — agents 
 * not yet in the goal's room: a door that way (``w_search_leave``); in it: ``−w_search_stay`` for a
   direction with none of its cues (leaving it);
 * after step 0, ``w_search_ahead · (fit − 0.5)`` for going on ahead and ``−w_back`` behind;
-* *upstairs* / *downstairs*: ``±w_stairs`` for a waypoint climbing the right / wrong way.
+* *upstairs* / *downstairs*: ``±w_stairs`` for a waypoint climbing the right / wrong way; without
+  such a cue ``−w_stairs/2`` for a steep waypoint (on REVERIE v2 train, 95 % of the goals named on
+  no other floor are on the start's floor).
 """
 
 from __future__ import annotations
@@ -155,5 +157,8 @@ def search_value(sit: Situation, *, heading: float, elevation: float, step: int)
             reasons.append(f"stairs {sit.goal.vertical}")
         elif (elevation < -s.climb) if up else (elevation > s.climb):
             v -= s.w_stairs
+    elif abs(elevation) > s.steep:
+        v -= s.w_stairs / 2  # most goals are on the floor the agent starts on
+        reasons.append("steep")
     value = min(s.value_ceiling, max(s.value_floor, 0.5 + v))
     return round(value, 4), "; ".join(reasons) or "nothing to go by"

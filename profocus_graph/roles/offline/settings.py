@@ -138,7 +138,7 @@ class OfflineSettings:
     """A sighting of the target in the goal's room stops from this many moves on."""
     search_min_moves: int = 2
     """A sighting of the target where the room is unknown stops from this many moves on."""
-    search_budget: float = 9.0
+    search_budget: float = 14.0
     """Moves after which a search that has not seen its target stops anyway."""
     search_target: float = 0.8
     """:func:`~.goal.name_match` at least this good makes an annotated object the target."""
@@ -160,7 +160,7 @@ class OfflineSettings:
     """Against leaving the goal's room once in it (a direction without its cues)."""
     search_width: float = 50.0
     """Degrees either side of a direction within which a cue is "that way"."""
-    search_room_confirm: int = 6
+    search_room_confirm: int = 8
     """After this many moves, a sighting of the target in a room other than the goal's also stops."""
 
     # --- the decision (decider)
