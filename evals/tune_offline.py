@@ -33,33 +33,33 @@ from profocus_graph.evaluation.runner import run_episode
 from profocus_graph.evaluation.suites import sample_episodes
 from profocus_graph.roles.offline import DEFAULT, OfflineSettings, offline_roles
 
-SAMPLE = {"r2r": 400, "reverie-v2": 400}
+SAMPLE = {"r2r": 300, "reverie-v2": 300}
 """Episodes per dataset in the stable sample of the train split."""
 
 SWEEPS: dict[str, list[tuple[str, Sequence[Any]]]] = {
     "r2r": [
-        ("length_prior", (4.0, 5.0, 6.0)),
+        ("length_prior", (5.0, 6.0, 7.0)),
         ("length_shrink", (0.2, 0.4, 0.6)),
-        ("overrun", (1.0, 1.5, 2.0, 2.5)),
+        ("overrun", (1.0, 1.5, 2.0)),
         ("min_fraction", (0.6, 0.8, 1.0)),
         ("reached", (2.0, 2.5, 3.0)),
+        ("room_sectors", (2, 3, 4)),
+        ("room_objects", (0, 2, 3)),
         ("w_turn", (0.5, 0.7, 0.9)),
         ("w_landmark", (0.2, 0.3, 0.4)),
-        ("w_ahead", (0.25, 0.35, 0.45)),
+        ("w_stairs_seen", (0.0, 0.15, 0.3)),
         ("stale", (0.05, 0.15, 0.25)),
-        ("score_weight", (0.0, 0.2, 0.4)),
-        ("room_objects", (0, 2, 3)),
     ],
     "reverie-v2": [
-        ("search_budget", (7.0, 9.0, 11.0)),
-        ("search_min_moves", (1, 2, 3)),
+        ("search_budget", (9.0, 11.0, 14.0)),
+        ("search_room_confirm", (6, 8, 10)),
+        ("search_min_moves", (2, 3, 4)),
         ("search_target", (0.5, 0.8, 0.9)),
-        ("search_room_confirm", (4, 6, 8, 15)),
         ("w_search_room", (0.15, 0.25, 0.35)),
         ("w_search_target", (0.2, 0.3, 0.4)),
         ("w_search_ahead", (0.05, 0.15, 0.25)),
         ("w_search_stay", (0.0, 0.15, 0.3)),
-        ("revisit", (0.2, 0.3, 0.5)),
+        ("w_search_leave", (0.0, 0.1, 0.2)),
     ],
 }
 """The sweeps behind the defaults: knob and the values tried, per dataset."""
