@@ -40,7 +40,7 @@ For a route:
   passed over) before.
 * A distant candidate (reached back along known edges; MapGPT style and w/o BD-MCTS offer these
   too): its ``semantic_value`` minus ``backtrack + backtrack_per_metre · distance`` (+ the score
-  term); with no value, ``score − backtrack``, else ``0.3 − backtrack``.
+  term); with no value, ``score − backtrack``, else ``unvalued − backtrack``.
 * A candidate the agent has already stood on loses ``revisit``.
 
 The BD-MCTS score thus orders what the tree offers, but the decision re-reads the neighbours in
@@ -213,7 +213,7 @@ def _rank_value(c: DecisionCandidate, inp: DecideInput, sit: Situation, style: s
     elif c.score is not None:
         v = c.score - s.backtrack
     else:
-        v = 0.3 - s.backtrack
+        v = s.unvalued - s.backtrack
     return v - (s.revisit if c.waypoint in visited else 0.0)
 
 

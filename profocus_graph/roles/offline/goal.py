@@ -31,6 +31,7 @@ import re
 from dataclasses import dataclass
 from functools import lru_cache
 
+from profocus_graph.roles.offline.settings import DEFAULT, OfflineSettings
 from profocus_graph.roles.offline.vocabulary import (
     COLOURS,
     MATERIALS,
@@ -306,27 +307,29 @@ def _stems(name: str) -> list[str]:
     return [singular(w) for w in tokens(name)]
 
 
-def name_match(phrase: Phrase, name: str) -> float:
+def name_match(phrase: Phrase, name: str, settings: OfflineSettings = DEFAULT) -> float:
     """How well an annotated object called ``name`` is the object ``phrase`` names, in [0, 1].
 
-    Same head word (singular forms): 1.0, or 0.8 when the phrase's own modifiers all miss the name
-    (*dining chair* against ``office chair``); same canonical category in the vocabulary
-    (*couch* / ``sofa``, *photo* / ``picture``): 0.9; a related category (:data:`~.vocabulary.RELATED`):
-    0.5; the phrase's head is only a modifier of the name (*toilet* against ``toilet paper``): 0.
+    Same head word (singular forms): 1.0, or ``match_modifier_miss`` when the phrase's own modifiers
+    all miss the name (*dining chair* against ``office chair``); same canonical category in the
+    vocabulary (*couch* / ``sofa``, *photo* / ``picture``): ``match_same_category``; a related
+    category (:data:`~.vocabulary.RELATED`): ``match_related``; the phrase's head is only a modifier
+    of the name (*toilet* against ``toilet paper``): 0.
     """
+    s = settings
     stems = _stems(name)
     if not stems:
         return 0.0
     if stems[-1] == phrase.head:
         if phrase.modifiers and not set(phrase.modifiers) & set(stems[:-1]) and len(stems) > 1:
-            return 0.8
+            return s.match_modifier_miss
         return 1.0
     mine = phrase.category
     theirs = _head_category(name)
     if mine is None or theirs is None:
         return 0.0
     if mine == theirs:
-        return 0.9
+        return s.match_same_category
     if theirs in RELATED.get(mine, ()):
-        return 0.5
+        return s.match_related
     return 0.0

@@ -57,9 +57,9 @@ def target_match(goal: Goal, obj: ViewObject, settings: OfflineSettings = DEFAUL
     """How well ``obj`` is the goal's target, in [0, 1] (see module doc)."""
     if goal.target is None:
         return 0.0
-    m = name_match(goal.target, obj.name)
+    m = name_match(goal.target, obj.name, settings)
     if goal.whole is not None and (goal.target.head in PART_WORDS or m == 0.0):
-        w = name_match(goal.whole, obj.name)
+        w = name_match(goal.whole, obj.name, settings)
         if w >= settings.search_whole:
             m = max(m, w)
     return m * _attributes_agree(goal.target, obj, settings) if m > 0 else 0.0
@@ -90,13 +90,14 @@ def in_goal_room(sit: Situation) -> bool | None:
     return room_matches(sit.goal.room, sit.evidence.room, sit.settings) > 0
 
 
-def _that_way(objects: Iterable[ViewObject], heading: float, width: float) -> list[tuple[float, ViewObject]]:
-    """Objects within ``width`` degrees of ``heading`` with their closeness in angle (1 ahead, 0.5 at the edge)."""
+def _that_way(objects: Iterable[ViewObject], heading: float, s: OfflineSettings) -> list[tuple[float, ViewObject]]:
+    """Objects within ``search_width`` degrees of ``heading`` with their closeness in angle (1 ahead,
+    ``1 − landmark_edge`` at the edge)."""
     out = []
     for o in objects:
         diff = abs(wrap_deg(o.heading - heading))
-        if diff <= width:
-            out.append((1.0 - 0.5 * diff / width, o))
+        if diff <= s.search_width:
+            out.append((1.0 - s.landmark_edge * diff / s.search_width, o))
     return out
 
 
@@ -140,7 +141,7 @@ def _object_terms(sit: Situation, near: list[tuple[float, ViewObject]]) -> tuple
 def search_value(sit: Situation, *, heading: float, elevation: float, step: int) -> tuple[float, str]:
     """``(V_sem, reason)`` of a waypoint for an object search (see module doc)."""
     s = sit.settings
-    near = _that_way(sit.evidence.objects, heading, s.search_width)
+    near = _that_way(sit.evidence.objects, heading, s)
     v, reasons = 0.0, []
     for dv, why in (_room_terms(sit, near), _object_terms(sit, near)):
         v += dv

@@ -33,6 +33,10 @@ class OfflineSettings:
     """Factor when the object is known to have another value of a named attribute (a red chair for *the blue chair*)."""
     match_unknown_attribute: float = 0.6
     """Factor when a named attribute of the object is not known yet."""
+    match_same_category: float = 0.9
+    """:func:`~.goal.name_match` of a name of the target's canonical category but another head word (*couch* / ``sofa``)."""
+    match_modifier_miss: float = 0.8
+    """:func:`~.goal.name_match` of the target's head word whose modifiers all miss (*dining chair* / ``office chair``)."""
     match_confirmed: float = 0.99
     """A match at least this good has the category and every named attribute perceived."""
     match_plausible: float = 0.6
@@ -113,7 +117,7 @@ class OfflineSettings:
     landmark_near_gain: float = 1.1
     """Factor for a near landmark."""
     landmark_edge: float = 0.5
-    """Share of a landmark's match lost at the edge of ``landmark_width``."""
+    """Share of a landmark's match lost at the edge of ``landmark_width`` (and of an object's at the edge of ``search_width``)."""
     door_width: float = 35.0
     """Degrees within which a door is "that way" when leaving a room."""
     room_width: float = 25.0
@@ -180,6 +184,8 @@ class OfflineSettings:
     """Weight of the BD-MCTS score added to a candidate's value (ProFocus style)."""
     min_fraction: float = 0.8
     """Stop at a reached target only after this share of the expected moves."""
+    unvalued: float = 0.3
+    """Ranking value of a distant candidate with neither a semantic value nor a score (before ``backtrack``)."""
     stale: float = 0.15
     """Penalty on a neighbour first seen (and passed over) from an earlier waypoint."""
     approach_gain: float = 0.75
