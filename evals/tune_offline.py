@@ -78,6 +78,15 @@ def _value(text: str) -> Any:
     return {"true": True, "false": False}.get(text.lower(), text)
 
 
+def _training_split(name: str) -> str:
+    """The split to tune on: never a validation or test split, which stay the held-out report."""
+    if name.startswith(("val", "test")):
+        raise argparse.ArgumentTypeError(
+            f"{name!r} is held out: tune on a training split (train); report {name} with profocus eval"
+        )
+    return name
+
+
 def _pair(text: str) -> tuple[str, str]:
     name, sep, value = text.partition("=")
     known = {f.name for f in fields(OfflineSettings)}
@@ -141,7 +150,7 @@ def main() -> None:
     ap.add_argument("--data", default=None, help="data folder (default $PROFOCUS_DATA)")
     ap.add_argument("--only", choices=sorted(SWEEPS), help="the table of one dataset only")
     ap.add_argument("--dataset", choices=sorted(SWEEPS), help="with --set/--sweep: the dataset to run on")
-    ap.add_argument("--split", default="train", help="the split (default train; the defaults were tuned on train)")
+    ap.add_argument("--split", default="train", type=_training_split, help="a training split (default train)")
     ap.add_argument("--episodes", type=int, default=None, help="stable sample size (default: the table's)")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--agent", default="profocus")
