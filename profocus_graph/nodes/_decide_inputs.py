@@ -78,7 +78,6 @@ def _base(state: ProFocusState, ctx: Context) -> dict[str, Any]:
         "trajectory": history_of(state),
         "objects": objects_of(state),
         "answers": answers_of(state),
-        "room": perception_of(ctx.require_env()).observation.room,
     }
 
 

@@ -9,6 +9,7 @@ taken and the fallback recorded — never a silent stop.
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 from typing import Any, TypedDict
 
 from langgraph.runtime import Runtime
@@ -16,7 +17,7 @@ from langgraph.runtime import Runtime
 from profocus_graph.context import Context
 from profocus_graph.contracts import Decision, DecisionCandidate, resolve_waypoint
 from profocus_graph.hooks import notify
-from profocus_graph.nodes._common import ask_role, fallback_item
+from profocus_graph.nodes._common import ask_role, fallback_item, perception_of
 from profocus_graph.nodes._decide_inputs import Prepared, prepare
 from profocus_graph.state import ProFocusState
 
@@ -95,6 +96,8 @@ async def decide(state: ProFocusState, runtime: Runtime[Context]) -> DecideUpdat
     ctx = runtime.context
     step = state["step"]
     prep = await prepare(state, ctx, runtime.store)
+    room = perception_of(ctx.require_env()).observation.room  # the room the environment says the agent is in
+    prep = replace(prep, input=prep.input.model_copy(update={"room": room}))
     cands = prep.input.candidates
     if not cands:
         stop = {"action": "stop", "target": None, "reason": "no candidate left to explore", "forced": True}
