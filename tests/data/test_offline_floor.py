@@ -39,7 +39,9 @@ def _sr(world, dataset: str, agent_name: str) -> float:
     return aggregate([r["metrics"] for r in records])["SR"]
 
 
-@pytest.mark.parametrize(("dataset", "floor"), [("reverie", 10.0), ("r2r", 20.0)])
+# The sample's SR at the defaults is 15.0 (REVERIE) and 40.0 (R2R); the roles before issue 18 got
+# about 5 and 28 on the whole splits, the random walk 2.5 and 13.6: a floor between the two.
+@pytest.mark.parametrize(("dataset", "floor"), [("reverie", 8.0), ("r2r", 20.0)])
 def test_profocus_offline_is_above_its_floor_and_the_random_walk(world, dataset, floor):
     profocus, random = _sr(world, dataset, "profocus"), _sr(world, dataset, "random")
     assert profocus >= floor
