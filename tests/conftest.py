@@ -30,3 +30,15 @@ def data_root() -> Path:
             "(mp3d/connectivity, r2r, reverie, navgpt) to run the data tests"
         )
     return DATA
+
+
+@pytest.fixture(autouse=True)
+def _fresh_structured_methods():
+    """Each test negotiates structured methods afresh: ``auto`` remembers them per endpoint for the
+    process, and a fake server of a later test may get a port an earlier one used."""
+    yield
+    import sys
+
+    structured = sys.modules.get("profocus_graph.models.structured")
+    if structured is not None:
+        structured.forget_negotiated_methods()

@@ -4,18 +4,25 @@
 :class:`CallRecord`, in this order of defences:
 
 1. **Method.** Native structured output where the provider has it
-   (``with_structured_output(json_schema_dict, method=…, include_raw=True)``), else JSON mode, else
-   prompt-and-parse (the schema goes into the system message and the text is parsed). With
-   ``structured="auto"`` the caller tries ``json_schema → function_calling → json_mode → prompt``,
-   moving on only when the provider *rejects* a method (HTTP 400 / not implemented), and remembers
-   the first that works for the rest of the run.
+   (``with_structured_output(json_schema_dict, method=…, include_raw=True)``), else JSON mode with the
+   schema (llama.cpp's ``response_format: {"type": "json_object", "schema": …}``, enforced by grammar),
+   else JSON mode, else prompt-and-parse (the schema goes into the system message and the text is
+   parsed). With ``structured="auto"`` the caller *negotiates* per endpoint, in :data:`AUTO_ORDER`
+   (``json_schema → json_mode_schema → function_calling → json_mode → prompt``): when the endpoint
+   refuses a method (:func:`method_refused`: an HTTP 4xx/5xx naming ``response_format``, a tools
+   error, a 400 for a method that never worked there, a method the integration lacks) it switches
+   once to the next, for every caller of that endpoint in the process, notes the switch in the
+   record, and never sends the refused method again — nor retries it as if the failure were
+   transient. A pinned method that is refused stops the run with the fix (``structured=auto``).
 2. **Transport retries**, one layer only: tenacity here, and the chat model's own ``max_retries=0``
    (set by :func:`load_chat_model`). Retried: rate limits, timeouts, 5xx and connection errors,
    with jittered exponential backoff; each retry is counted into ``record.retries``. Every request is
    also bounded by ``asyncio.wait_for`` in case a client ignores its timeout.
 3. **Parsing.** We always parse the *raw* reply ourselves (``include_raw=True``) so that every
    method gets the same repairs: ``<think>`` blocks and code fences stripped, the outermost JSON
-   object taken, ``json_repair`` for broken JSON, then pydantic validation.
+   object taken, ``json_repair`` for broken JSON, then pydantic validation. A reply cut at the
+   token limit (``finish_reason: length``) is noted as such (:data:`TRUNCATED_NOTE`) and repaired
+   like any broken JSON when it can be; when it cannot, the repair turn says it was cut.
 4. **One repair turn** carrying the validation error back to the model.
 5. **A recorded fallback**: the caller's fallback value, with ``record.fallback`` saying why.
    Errors no retry can fix (a request every method rejects, a bug) raise :class:`ModelError`
@@ -68,14 +75,26 @@ __all__ = [
     "replay_only",
     "CacheMiss",
     "AUTO_ORDER",
+    "method_refused",
+    "negotiated_methods",
+    "forget_negotiated_methods",
+    "TRUNCATED_NOTE",
 ]
 
 T = TypeVar("T", bound=BaseModel)
-AUTO_ORDER = ("json_schema", "function_calling", "json_mode", "prompt")
+AUTO_ORDER = ("json_schema", "json_mode_schema", "function_calling", "json_mode", "prompt")
+"""The order ``structured="auto"`` tries methods in, moving on only when the endpoint refuses one."""
+TRUNCATED_NOTE = "reply truncated at max_tokens (finish_reason=length)"
+"""The note a record carries for each reply cut at the token limit (what counts truncations)."""
 
 _THINK = re.compile(r"<think>.*?</think>", re.DOTALL | re.IGNORECASE)
 _BOX = re.compile(r"<\|(?:begin|end)_of_box\|>")  # GLM-4.5V wraps answers in these
 _FENCE = re.compile(r"```(?:json)?\s*(.*?)```", re.DOTALL)
+# What an error about the request's structured-output shape names (llama-cpp-python answers a
+# json_schema response_format with HTTP 500 and a pydantic error naming `response_format`).
+_STRUCTURED_TERMS = re.compile(
+    r"response_format|json_schema|json_object|guided_json|tool_choice|\btools?\b|function[ _]call", re.IGNORECASE
+)
 
 
 # --------------------------------------------------------------------------- errors
@@ -115,8 +134,9 @@ def endpoint_fault(exc: BaseException) -> str | None:
 
 def is_retryable(exc: BaseException) -> bool:
     """Rate limits, timeouts, 5xx and connection errors (provider-neutral where possible) — but never a
-    refused connection, an unknown host, a refused key or an unknown model (:func:`endpoint_fault`)."""
-    if endpoint_fault(exc) is not None:
+    refused connection, an unknown host, a refused key or an unknown model (:func:`endpoint_fault`),
+    nor a refused structured method (a 5xx naming ``response_format``: :func:`method_refused`)."""
+    if endpoint_fault(exc) is not None or method_refused(exc, proven=True):
         return False
     flag = getattr(exc, "is_retryable", None)  # langchain-core 1.9 ModelError subclasses
     if isinstance(flag, bool):
@@ -138,11 +158,28 @@ def _fatal(exc: BaseException) -> bool:
     return not (is_retryable(exc) or isinstance(exc, (ContextOverflowError, ModelRefusalError)))
 
 
-def _rejects_method(exc: BaseException) -> bool:
-    """The provider refused the request shape (so another structured method may work)."""
+def method_refused(exc: BaseException, *, proven: bool = False) -> bool:
+    """The endpoint refused the request's structured-output shape, so another method may work.
+
+    True for a method the integration does not offer (``NotImplementedError``) and for an HTTP 4xx/5xx
+    whose message names the shape (``response_format``, ``json_schema``, ``tools``, ``tool_choice``, …).
+    A bare 400/422 counts too unless the method is ``proven`` (it has worked at this endpoint: the
+    400 is then about this request — its length, say — not the method). Never a refused key, an
+    unknown model, a rate limit, a timeout, a context overflow or a model's refusal to answer.
+    """
     if isinstance(exc, NotImplementedError):
         return True
-    return _status(exc) in (400, 422) or type(exc).__name__ in ("ModelInvalidRequestError", "BadRequestError")
+    from langchain_core.exceptions import ContextOverflowError, ModelRefusalError
+
+    if isinstance(exc, (ContextOverflowError, ModelRefusalError)) or endpoint_fault(exc) is not None:
+        return False
+    code = _status(exc)
+    if code in (408, 409, 429):
+        return False
+    if code is not None and code >= 400 and _STRUCTURED_TERMS.search(str(exc)):
+        return True
+    bad_request = code in (400, 422) or type(exc).__name__ in ("ModelInvalidRequestError", "BadRequestError")
+    return bad_request and not proven
 
 
 def _brief(exc: BaseException) -> str:
@@ -303,15 +340,53 @@ def _with_schema_prompt(messages: Sequence[BaseMessage], schema: dict[str, Any])
     return [SystemMessage(content=instr), *msgs]
 
 
-def _repair_message(error: BaseException) -> HumanMessage:
+def _repair_message(error: BaseException, *, cut: bool = False) -> HumanMessage:
     detail = error.errors(include_url=False) if isinstance(error, ValidationError) else str(error)
-    return HumanMessage(
-        content=(
-            "Your previous reply could not be used: "
-            f"{json.dumps(detail, default=str)[:1500]}\n"
-            "Reply again with only the corrected JSON object."
-        )
+    why = "was cut off at the length limit before the JSON object was complete, and " if cut else ""
+    again = (
+        "Reply again with only the JSON object, shorter: keep every text field to one short sentence."
+        if cut
+        else "Reply again with only the corrected JSON object."
     )
+    return HumanMessage(
+        content=f"Your previous reply {why}could not be used: {json.dumps(detail, default=str)[:1500]}\n{again}"
+    )
+
+
+class TruncatedReply(ValueError):
+    """A reply cut at the token limit (``finish_reason: length``) that could not be read."""
+
+
+def _cut_reply(exc: BaseException) -> AIMessage | None:
+    """The reply inside the OpenAI SDK's ``LengthFinishReasonError`` (what its ``parse`` path, which
+    langchain-openai takes whenever ``response_format`` is set, raises for ``finish_reason: length``),
+    as a message with its usage; None for any other error."""
+    for e in _chain(exc):
+        completion = getattr(e, "completion", None)
+        if type(e).__name__ != "LengthFinishReasonError" or not getattr(completion, "choices", None):
+            continue
+        message = completion.choices[0].message
+        usage = getattr(completion, "usage", None)
+        meta: dict[str, Any] = {"finish_reason": "length", "model_name": getattr(completion, "model", None)}
+        if usage is None:
+            return AIMessage(content=message.content or "", response_metadata=meta)
+        details = getattr(usage, "prompt_tokens_details", None)
+        cached = int(getattr(details, "cached_tokens", 0) or 0)
+        tokens = {
+            "input_tokens": int(usage.prompt_tokens or 0),
+            "output_tokens": int(usage.completion_tokens or 0),
+            "total_tokens": int(usage.total_tokens or 0),
+            "input_token_details": {"cache_read": cached} if cached else {},
+        }
+        return AIMessage(content=message.content or "", response_metadata=meta, usage_metadata=tokens)
+    return None
+
+
+def _truncated(raw: AIMessage) -> bool:
+    """The reply stopped at the token limit (OpenAI-compatible ``length``; ``max_tokens`` elsewhere)."""
+    meta = getattr(raw, "response_metadata", None) or {}
+    reasons = {meta.get("finish_reason"), meta.get("stop_reason"), meta.get("normalized_finish_reason")}
+    return bool(reasons & {"length", "max_tokens"})
 
 
 def _fallback_reason(error: BaseException | None, record: CallRecord) -> str:
@@ -320,6 +395,88 @@ def _fallback_reason(error: BaseException | None, record: CallRecord) -> str:
     if error is not None and is_retryable(error):
         return f"model failed after {record.retries} retries: {_brief(error)}"
     return f"model declined: {_brief(error) if error is not None else 'no output'}"
+
+
+# --------------------------------------------------------------------------- negotiation
+Endpoint = tuple[str, ...]
+
+
+class _Methods:
+    """The structured method each endpoint uses, the methods it refused and those that worked there:
+    one table for the process, so every caller of an endpoint (roles with different image sizes, the
+    preflight's uncached twin, concurrent episodes) switches once and never resends a refused method."""
+
+    def __init__(self) -> None:
+        self._lock = threading.Lock()
+        self._use: dict[Endpoint, str] = {}
+        self._refused: dict[Endpoint, dict[str, str]] = {}
+        self._worked: dict[Endpoint, set[str]] = {}
+
+    def current(self, key: Endpoint) -> str | None:
+        """The method to send: the one in use, else the first of :data:`AUTO_ORDER` not refused (None: none left)."""
+        with self._lock:
+            if key in self._use:
+                return self._use[key]
+            refused = self._refused.get(key, {})
+            return next((m for m in AUTO_ORDER if m not in refused), None)
+
+    def settled(self, key: Endpoint) -> str | None:
+        with self._lock:
+            return self._use.get(key)
+
+    def proven(self, key: Endpoint, method: str) -> bool:
+        with self._lock:
+            return method in self._worked.get(key, set())
+
+    def settle(self, key: Endpoint, method: str) -> None:
+        """``method`` answered at ``key``: use it from now on (unless another method is already in use)."""
+        with self._lock:
+            self._worked.setdefault(key, set()).add(method)
+            if key not in self._use and method not in self._refused.get(key, {}):
+                self._use[key] = method
+
+    def refuse(self, key: Endpoint, method: str, why: str) -> tuple[str | None, bool]:
+        """``method`` was refused at ``key``: ``(the method to use next or None, whether this call made the switch)``."""
+        with self._lock:
+            refused = self._refused.setdefault(key, {})
+            first = method not in refused
+            refused.setdefault(method, why)
+            if self._use.get(key) == method:
+                del self._use[key]
+            nxt = self._use.get(key) or next((m for m in AUTO_ORDER if m not in refused), None)
+            return nxt, first
+
+    def refused(self, key: Endpoint) -> dict[str, str]:
+        with self._lock:
+            return dict(self._refused.get(key, {}))
+
+    def table(self) -> dict[str, dict[str, Any]]:
+        with self._lock:
+            keys = set(self._use) | set(self._refused)
+            return {
+                " ".join(k[1:]): {"method": self._use.get(k), "refused": dict(self._refused.get(k, {}))}
+                for k in sorted(keys)
+            }
+
+    def forget(self) -> None:
+        with self._lock:
+            self._use.clear()
+            self._refused.clear()
+            self._worked.clear()
+
+
+_methods = _Methods()
+
+
+def negotiated_methods() -> dict[str, dict[str, Any]]:
+    """What ``structured="auto"`` settled on in this process, per endpoint (``"provider model base_url"``):
+    ``{"method": the method in use or None, "refused": {method: the endpoint's error}}``."""
+    return _methods.table()
+
+
+def forget_negotiated_methods() -> None:
+    """Forget every endpoint's negotiated method (tests; a server restarted with other capabilities)."""
+    _methods.forget()
 
 
 # --------------------------------------------------------------------------- single flight
@@ -384,9 +541,10 @@ class StructuredCaller(Generic[T]):
         self.spec = spec
         self.cache = cache
         self.roles = tuple(roles)
-        self._method: str | None = None if spec.structured == "auto" else spec.structured
+        self._pinned: str | None = None if spec.structured == "auto" else spec.structured
         self._runnables: dict[tuple[str, str], Any] = {}
         self._failed_in_row = 0
+        self._announced = False
 
     @property
     def model_label(self) -> str:
@@ -397,20 +555,30 @@ class StructuredCaller(Generic[T]):
         return f"{getattr(self.model, '_llm_type', type(self.model).__name__)}:{name}"
 
     @property
+    def endpoint(self) -> Endpoint:
+        """What ``auto`` negotiates per: the client class, provider, model and base URL."""
+        base = (self.spec.base_url or "").rstrip("/")
+        return (type(self.model).__name__, self.spec.provider, self.spec.model_name, base)
+
+    @property
     def method(self) -> str | None:
-        """The structured method in use (None until ``auto`` has found one)."""
-        return self._method
+        """The structured method in use (None until ``auto`` has found one for this endpoint)."""
+        return self._pinned or _methods.settled(self.endpoint)
+
+    @property
+    def refused_methods(self) -> dict[str, str]:
+        """The methods this endpoint refused under ``auto``, with the error each got."""
+        return {} if self._pinned else _methods.refused(self.endpoint)
 
     def uncached(self) -> StructuredCaller:
         """The same model, spec, roles and structured method, without the response cache."""
-        twin = StructuredCaller(self.model, self.spec, cache=None, roles=self.roles)
-        twin._method = self._method
-        return twin
+        return StructuredCaller(self.model, self.spec, cache=None, roles=self.roles)
 
     def adopt_method(self, method: str | None) -> None:
-        """Use ``method`` from now on if ``auto`` has not settled on one yet (found by a twin's call)."""
-        if self._method is None and method is not None:
-            self._method = method
+        """Use ``method`` from now on if ``auto`` has not settled on one yet (found by a twin's call;
+        twins share the endpoint's table, so this only matters for a method found elsewhere)."""
+        if self._pinned is None and method is not None:
+            _methods.settle(self.endpoint, method)
 
     # .................................................................. one request
     def _runnable(self, method: str, schema: dict[str, Any]) -> Any:
@@ -419,7 +587,11 @@ class StructuredCaller(Generic[T]):
         # Building the structured runnable converts the schema each time: do it once per schema.
         key = (method, json.dumps(schema, sort_keys=True))
         if key not in self._runnables:
-            self._runnables[key] = self.model.with_structured_output(schema, method=method, include_raw=True)
+            if method == "json_mode_schema":  # llama.cpp's JSON mode constrained to a schema (by grammar)
+                runnable = self.model.bind(response_format={"type": "json_object", "schema": schema})
+            else:
+                runnable = self.model.with_structured_output(schema, method=method, include_raw=True)
+            self._runnables[key] = runnable
         return self._runnables[key]
 
     async def _request(
@@ -435,11 +607,17 @@ class StructuredCaller(Generic[T]):
             retry=retry_if_exception(is_retryable),
             reraise=True,
         )
-        async for attempt in retrying:
-            with attempt:
-                if attempt.retry_state.attempt_number > 1:
-                    record.retries += 1
-                out = await asyncio.wait_for(runnable.ainvoke(messages, config), timeout=guard)
+        try:
+            async for attempt in retrying:
+                with attempt:
+                    if attempt.retry_state.attempt_number > 1:
+                        record.retries += 1
+                    out = await asyncio.wait_for(runnable.ainvoke(messages, config), timeout=guard)
+        except Exception as e:
+            cut = _cut_reply(e)
+            if cut is None:
+                raise
+            return cut  # a reply, cut at the token limit: read (and repaired) like any other
         raw = out["raw"] if isinstance(out, dict) else out
         if not isinstance(raw, AIMessage):  # pragma: no cover - a non-chat runnable
             raw = AIMessage(content=str(raw))
@@ -448,8 +626,12 @@ class StructuredCaller(Generic[T]):
     async def _request_any_method(
         self, messages: list[BaseMessage], schema: dict[str, Any], record: CallRecord, config: Any = None
     ) -> tuple[AIMessage, str]:
-        order = [self._method] if self._method else list(AUTO_ORDER)
-        for i, method in enumerate(order):
+        """One request with the pinned method, or the endpoint's negotiated one (switching on refusals)."""
+        key = self.endpoint
+        while True:
+            method = self._pinned or _methods.current(key)
+            if method is None:  # pragma: no cover - the last refusal re-raises below
+                raise ModelError(f"{record.role}/{record.call}: every structured method was refused")
             msgs = _with_schema_prompt(messages, schema) if method in ("json_mode", "prompt") else messages
             try:
                 try:
@@ -458,13 +640,34 @@ class StructuredCaller(Generic[T]):
                     raise NotImplementedError(_brief(e)) from e
                 raw = await self._request(runnable, msgs, record, config)
             except Exception as e:
-                if self._method is None and i + 1 < len(order) and _rejects_method(e):
-                    record.notes.append(f"structured method {method} rejected ({_brief(e)}); trying {order[i + 1]}")
-                    continue
-                raise
-            self._method = method
+                if self._pinned or not method_refused(e, proven=_methods.proven(key, method)):
+                    raise
+                nxt, switched = _methods.refuse(key, method, _brief(e))
+                then = f"switched to {nxt} for this endpoint" if switched else f"the endpoint already uses {nxt}"
+                record.notes.append(
+                    f"structured method {method} refused by {self.model_label} at "
+                    f"{self.spec.base_url or 'its default URL'} ({_brief(e)}); "
+                    + (then if nxt else "no structured method left")
+                )
+                self._announced = True
+                if nxt is None:
+                    raise
+                continue
+            if not self._pinned:
+                _methods.settle(key, method)
+                self._announce(method, record)
             return raw, method
-        raise AssertionError("unreachable")  # pragma: no cover
+
+    def _announce(self, method: str, record: CallRecord) -> None:
+        """Once per caller, note on a record the method this endpoint negotiated (when it refused others
+        before this caller's first call, e.g. in the preflight), so the run's results show the switch."""
+        if self._announced:
+            return
+        self._announced = True
+        refused = _methods.refused(self.endpoint)
+        if refused:
+            why = "; ".join(f"{m} refused: {e}" for m, e in refused.items())
+            record.notes.append(f"structured method {method}, negotiated for this endpoint ({why})")
 
     # .................................................................. public
     async def acall(
@@ -560,13 +763,13 @@ class StructuredCaller(Generic[T]):
             if _fatal(e) or fallback is None:
                 raise ModelError(
                     f"{record.role}/{record.call} with {self.model_label} at {self.spec.base_url or 'its default URL'}: "
-                    f"{_brief(e)} (after {record.retries} retries)"
+                    f"{_brief(e)} (after {record.retries} retries){self._refusal_fix(e)}"
                 ) from e
         usage = sum(spent, Usage())
         self._finish(record, usage, t0)
         if out is not None:
             self._failed_in_row = 0
-            answer = {"output": out.model_dump(mode="json"), "usage": usage.as_dict(), "method": self._method}
+            answer = {"output": out.model_dump(mode="json"), "usage": usage.as_dict(), "method": self.method}
             return out, answer, len(spent)
         if spent:
             self._failed_in_row = 0  # the endpoint answered; the answer was unusable
@@ -575,6 +778,16 @@ class StructuredCaller(Generic[T]):
             raise ModelError(f"{record.role}/{record.call} with {self.model_label}: {reason}") from error
         record.fallback = reason
         return (fallback(reason) if callable(fallback) else fallback), None, len(spent)
+
+    def _refusal_fix(self, exc: BaseException) -> str:
+        """The fix to append when a pinned structured method was refused (``auto`` would have switched)."""
+        if not self._pinned or not method_refused(exc, proven=True):
+            return ""
+        role = (self.roles or ("ROLE",))[0]
+        return (
+            f". The endpoint refuses structured method {self._pinned}: --set {role}.structured=auto negotiates one "
+            f"it accepts (or pin another: {', '.join(m for m in AUTO_ORDER if m != self._pinned)})"
+        )
 
     def _from_cache(self, hit: dict[str, Any] | None, schema: type[T], record: CallRecord) -> T | None:
         """A validated output from a response-cache entry (the record notes the usage it first cost), or None."""
@@ -606,25 +819,34 @@ class StructuredCaller(Generic[T]):
         """The first answer, then at most one repair turn carrying the validation error back.
 
         The usage of every reply is appended to ``spent`` as it arrives (so a transport failure in
-        the repair turn still bills the first turn)."""
+        the repair turn still bills the first turn). A reply cut at the token limit is noted
+        (:data:`TRUNCATED_NOTE`); read as it is when it can be repaired, else the repair turn says so."""
         error: BaseException | None = None
         convo = messages
         for turn in range(2):
             raw, method = await self._request_any_method(convo, json_schema, record, config)
             spent.append(usage_of(raw))
+            cut = _truncated(raw)
+            if cut:
+                record.notes.append(f"{TRUNCATED_NOTE} after {spent[-1].output_tokens} tokens ({self._cap()})")
             try:
                 out, notes = parse_reply(_payload(raw, method), schema)
             except ValueError as e:
-                error = e
+                error = TruncatedReply(f"{_brief(e)} (the reply was cut at {self._cap()})") if cut else e
                 if turn == 0:
                     record.repair_turns += 1
                     said = _payload(raw, method)
                     said = said if isinstance(said, str) else json.dumps(said, default=str)
-                    convo = [*messages, AIMessage(content=said or "(empty reply)"), _repair_message(e)]
+                    convo = [*messages, AIMessage(content=said or "(empty reply)"), _repair_message(e, cut=cut)]
                 continue
             record.notes.extend(notes)
+            if cut:
+                record.notes.append("the truncated reply was repaired and validated")
             return out, None
         return None, error
+
+    def _cap(self) -> str:
+        return f"max_tokens={self.spec.max_tokens}" if self.spec.max_tokens is not None else "the server's token limit"
 
     def _finish(self, record: CallRecord, usage: Usage, t0: float) -> None:
         record.input_tokens += usage.input_tokens

@@ -67,7 +67,8 @@ def test_check_reports_the_method_auto_settled_on(server):
         models_app, ["check", "--models", "gpt-4o", "--role", "decider", *sets(server, "*.structured=auto")]
     )
     assert res.exit_code == 0, res.output
-    assert "method function_calling" in res.output and "rejected" in res.output
+    assert "method function_calling" in res.output and "json_schema refused" in res.output
+    assert "switched to function_calling for this endpoint" in res.output
 
 
 def test_missing_key_fails_at_once_naming_the_variable(server, monkeypatch):

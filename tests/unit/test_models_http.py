@@ -177,10 +177,13 @@ def test_auto_moves_past_a_rejected_method_over_http(server, lib):
     server.script, server.repeat_last = [reply], True
     r = roles(server, lib, "*.structured=auto")
     out, rec = run(r["sufficiency"].acall(inputs()["sufficiency"]))
-    assert out.sufficient is False and server.hits == 2 and "tools" in server.requests[1]
+    # json_schema, then JSON mode with the schema, both refused (each once), then a tool call
+    assert out.sufficient is False and server.hits == 3 and "tools" in server.requests[2]
+    assert [b["response_format"]["type"] for b in server.requests[:2]] == ["json_schema", "json_object"]
     assert r["sufficiency"].caller.method == "function_calling"
+    assert sum("refused by" in n for n in rec.notes) == 2 and rec.retries == 0
     out, _ = run(r["sufficiency"].acall(inputs()["sufficiency"]))
-    assert server.hits == 3  # remembered: no second rejected request
+    assert server.hits == 4  # remembered: no second rejected request
 
 
 def test_client_side_rate_limit_spaces_requests(server, lib):

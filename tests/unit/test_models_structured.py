@@ -103,8 +103,20 @@ def test_auto_moves_past_methods_the_provider_rejects_and_remembers():
 
     m = NoStructured(script=['{"sufficient": true}', '{"sufficient": false}'])
     out, rec, caller = call(m, structured="auto")
-    assert out.sufficient and caller.method == "prompt"
-    assert sum("rejected" in n for n in rec.notes) == 3
+    # json_schema needs with_structured_output; JSON mode with the schema is a bound response_format
+    assert out.sufficient and caller.method == "json_mode_schema" and m.calls == 1
+    assert [n for n in rec.notes if "refused" in n] == [
+        "structured method json_schema refused by openai:test at its default URL "
+        "(NotImplementedError: no structured output here); switched to json_mode_schema for this endpoint"
+    ]
+    assert m.request_kwargs[0]["response_format"]["type"] == "json_object"
+    assert m.request_kwargs[0]["response_format"]["schema"]["title"] == "Sufficiency"
+    out, rec, caller = call(m, structured="auto")  # a new caller of the same endpoint: no second refusal,
+    assert not out.sufficient and m.calls == 2  # and its first record says which method and why
+    assert rec.notes == [
+        "structured method json_mode_schema, negotiated for this endpoint "
+        "(json_schema refused: NotImplementedError: no structured output here)"
+    ]
 
 
 def test_missing_usage_counts_zero_and_says_so():
