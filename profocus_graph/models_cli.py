@@ -4,12 +4,14 @@ Mounted by the main CLI (``app.add_typer(models_app, name="models")``)::
 
     profocus models check --models q3-q3vl
     profocus models check --models my-models.yaml --set decider.model=openai:gpt-4o
+    profocus models local-server          # llama.cpp on the packaged model, for --models local-llama
 """
 
 from __future__ import annotations
 
 import asyncio
 import json
+import sys
 import time
 from typing import TYPE_CHECKING, Annotated, Literal
 
@@ -20,6 +22,8 @@ from profocus_graph._console import friendly
 from profocus_graph.cli_options import ModelsOpt, SetOpt
 from profocus_graph.errors import ConfigError, ModelError
 from profocus_graph.models.config import (
+    LOCAL_MODEL_ALIAS,
+    LOCAL_PORT,
     MODEL_ROLES,
     PRESETS,
     ModelsConfig,
@@ -74,6 +78,32 @@ async def _ping(role: str, caller: StructuredCaller) -> tuple[Ping | None, CallR
     return out, record, None
 
 
+async def _check_all(cfg: ModelsConfig, plan: list[tuple[str, StructuredCaller | None]]) -> int:
+    """Ping each role in turn, printing one line (and its notes) per role; the number that failed."""
+    failed = 0
+    for r, caller in plan:
+        if caller is None:
+            typer.echo(f"{r:<13} offline (deterministic role, no model)")
+            continue
+        spec = cfg.role(r)
+        t0 = time.perf_counter()
+        out, record, error = await _ping(r, caller)
+        seconds = time.perf_counter() - t0
+        structured_ok = out is not None  # a reply that validates: what a run needs (its content is the model's)
+        failed += not structured_ok
+        status = (
+            f"FAILED: {error}" if not structured_ok else "structured ok" + ("" if out.ok else " (it said ok=false)")
+        )
+        extras = f"retries {record.retries}, repair turns {record.repair_turns}"
+        typer.echo(
+            f"{r:<13} {spec.model:<32} method {caller.method or spec.structured:<16} "
+            f"{seconds:6.2f}s  tokens {record.input_tokens}/{record.output_tokens}  {extras}  {status}"
+        )
+        for note in record.notes:
+            typer.echo(f"{'':<13} note: {note}")
+    return failed
+
+
 @models_app.command("check")
 @friendly
 def check(
@@ -101,32 +131,20 @@ def check(
 
     from profocus_graph.models.structured import StructuredCaller
 
-    failed = 0
     callers: dict[tuple, StructuredCaller] = {}
+    plan: list[tuple[str, StructuredCaller | None]] = []
     for r in roles:
         spec = cfg.role(r)
         if spec.offline:
-            typer.echo(f"{r:<13} offline (deterministic role, no model)")
+            plan.append((r, None))
             continue
         ident = tuple(sorted(spec.identity().items())) + (spec.structured,)
         if ident not in callers:
             callers[ident] = StructuredCaller(load_chat_model(spec, role=r), spec, cache=None)
-        caller = callers[ident]
-        t0 = time.perf_counter()
-        out, record, error = asyncio.run(_ping(r, caller))
-        seconds = time.perf_counter() - t0
-        structured_ok = out is not None  # a reply that validates: what a run needs (its content is the model's)
-        failed += not structured_ok
-        status = (
-            f"FAILED: {error}" if not structured_ok else "structured ok" + ("" if out.ok else " (it said ok=false)")
-        )
-        extras = f"retries {record.retries}, repair turns {record.repair_turns}"
-        typer.echo(
-            f"{r:<13} {spec.model:<32} method {caller.method or spec.structured:<16} "
-            f"{seconds:6.2f}s  tokens {record.input_tokens}/{record.output_tokens}  {extras}  {status}"
-        )
-        for note in record.notes:
-            typer.echo(f"{'':<13} note: {note}")
+        plan.append((r, callers[ident]))
+    # One event loop for every ping: roles sharing an endpoint share one client, whose pooled
+    # connections belong to the loop that opened them.
+    failed = asyncio.run(_check_all(cfg, plan))
     raise typer.Exit(1 if failed else 0)
 
 
@@ -204,3 +222,53 @@ def fake_server(
     except KeyboardInterrupt:
         pass
     typer.echo(f"fake model server stopped: {json.dumps(server.stats())}", err=True)
+
+
+@models_app.command("local-server")
+@friendly
+def local_server(
+    model: Annotated[
+        str | None, typer.Option(help="a .gguf file (default $PROFOCUS_LOCAL_MODEL, else the packaged Gemma 3 270M)")
+    ] = None,
+    port: Annotated[int, typer.Option(help="port to listen on")] = LOCAL_PORT,
+    host: Annotated[str, typer.Option(help="address to bind (keep it on this machine)")] = "127.0.0.1",
+    n_ctx: Annotated[
+        int, typer.Option("--n-ctx", help="context size in tokens (the text world's prompts need ~4k)")
+    ] = 8192,
+    threads: Annotated[int | None, typer.Option(help="CPU threads (default: llama.cpp's, half the cores)")] = None,
+    python: Annotated[
+        str | None,
+        typer.Option(help="a Python with llama-cpp-python[server] (default $PROFOCUS_LLAMA_PYTHON, else this one)"),
+    ] = None,
+    log: Annotated[str | None, typer.Option(help="write the server's own log here (default: this console)")] = None,
+) -> None:
+    """Serve a local model with llama.cpp (llama-cpp-python) on 127.0.0.1 for the `local-llama` preset; Ctrl-C stops it."""
+    import signal
+
+    from profocus_graph.models.local import LocalServer
+
+    sink = open(log, "a", encoding="utf-8") if log else sys.stderr  # noqa: SIM115 - closed below
+    try:
+        server = LocalServer(model, python=python, host=host, port=port, n_ctx=n_ctx, threads=threads, log=sink)
+        typer.echo(f"starting: {' '.join(server.command)}", err=True)
+        signal.signal(signal.SIGTERM, _interrupt)  # `kill` stops it like Ctrl-C
+        try:
+            server.start()
+            use = "--models local-llama" + (
+                "" if port == LOCAL_PORT and host == "127.0.0.1" else f" --set '*.base_url={server.url}'"
+            )
+            typer.echo(
+                f"local model server: {LOCAL_MODEL_ALIAS} from {server.model} ({server.model_source}) at {server.url}, "
+                f"ready in {server.ready_seconds:.1f} s. Use it with:\n  {use}\nCtrl-C stops it."
+            )
+            code = server.process.wait() if server.process is not None else 0
+            typer.echo(f"local model server exited by itself with code {code}", err=True)
+            raise typer.Exit(code or 1)
+        except KeyboardInterrupt:
+            code = server.stop()
+            typer.echo(f"local model server stopped (exit code {code})", err=True)
+        finally:
+            server.stop()
+    finally:
+        if log:
+            sink.close()

@@ -1,0 +1,3 @@
+from llama_cpp.server.app import main
+
+main()
