@@ -241,6 +241,9 @@ def local_server(
         typer.Option(help="a Python with llama-cpp-python[server] (default $PROFOCUS_LLAMA_PYTHON, else this one)"),
     ] = None,
     log: Annotated[str | None, typer.Option(help="write the server's own log here (default: this console)")] = None,
+    prompt_cache: Annotated[
+        bool, typer.Option(help="keep evaluated prompts in RAM (2 GB) so prompts sharing a prefix skip it")
+    ] = True,
 ) -> None:
     """Serve a local model with llama.cpp (llama-cpp-python) on 127.0.0.1 for the `local-llama` preset; Ctrl-C stops it."""
     import signal
@@ -249,7 +252,16 @@ def local_server(
 
     sink = open(log, "a", encoding="utf-8") if log else sys.stderr  # noqa: SIM115 - closed below
     try:
-        server = LocalServer(model, python=python, host=host, port=port, n_ctx=n_ctx, threads=threads, log=sink)
+        server = LocalServer(
+            model,
+            python=python,
+            host=host,
+            port=port,
+            n_ctx=n_ctx,
+            threads=threads,
+            prompt_cache=prompt_cache,
+            log=sink,
+        )
         typer.echo(f"starting: {' '.join(server.command)}", err=True)
         signal.signal(signal.SIGTERM, _interrupt)  # `kill` stops it like Ctrl-C
         try:

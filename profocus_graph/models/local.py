@@ -114,13 +114,20 @@ def server_command(
     n_ctx: int = 8192,
     alias: str = LOCAL_MODEL_ALIAS,
     threads: int | None = None,
+    prompt_cache: bool = True,
     extra: Sequence[str] = (),
 ) -> list[str]:
-    """The ``python -m llama_cpp.server …`` command line (what the README shows, with these values)."""
+    """The ``python -m llama_cpp.server …`` command line (what the README shows, with these values).
+
+    ``prompt_cache`` keeps evaluated prompts in RAM (``--cache True``, 2 GB) so a call whose prompt
+    starts like an earlier one's (the same role's system message and instruction, a step later) only
+    evaluates the rest; without it the server reuses only the previous request's prefix."""
     cmd = [python, "-m", "llama_cpp.server", "--model", str(model), "--model_alias", alias]
     cmd += ["--host", host, "--port", str(port), "--n_ctx", str(n_ctx)]
     if threads:
         cmd += ["--n_threads", str(threads)]
+    if prompt_cache:
+        cmd += ["--cache", "True"]
     return [*cmd, *extra]
 
 
@@ -139,12 +146,14 @@ class LocalServer:
         n_ctx: int = 8192,
         alias: str = LOCAL_MODEL_ALIAS,
         threads: int | None = None,
+        prompt_cache: bool = True,
         log: IO[Any] | None = None,
         ready_timeout: float = 180.0,
     ) -> None:
         self.python = llama_python(python)
         self.model, self.model_source = find_model(model, python=self.python)
         self.host, self.port, self.n_ctx, self.alias, self.threads = host, port, n_ctx, alias, threads
+        self.prompt_cache = prompt_cache
         self.log, self.ready_timeout = log, ready_timeout
         self.process: subprocess.Popen | None = None
         self.ready_seconds: float | None = None
@@ -164,6 +173,7 @@ class LocalServer:
             n_ctx=self.n_ctx,
             alias=self.alias,
             threads=self.threads,
+            prompt_cache=self.prompt_cache,
         )
 
     def start(self) -> LocalServer:

@@ -446,6 +446,19 @@ class _Methods:
             nxt = self._use.get(key) or next((m for m in AUTO_ORDER if m not in refused), None)
             return nxt, first
 
+    def snapshot(self, key: Endpoint) -> tuple[str | None, dict[str, str]]:
+        with self._lock:
+            return self._use.get(key), dict(self._refused.get(key, {}))
+
+    def restore(self, key: Endpoint, snap: tuple[str | None, dict[str, str]]) -> None:
+        """Put back what :meth:`snapshot` saw (a request every method refused says nothing about the methods)."""
+        with self._lock:
+            use, refused = snap
+            self._use.pop(key, None)
+            if use is not None:
+                self._use[key] = use
+            self._refused[key] = dict(refused)
+
     def refused(self, key: Endpoint) -> dict[str, str]:
         with self._lock:
             return dict(self._refused.get(key, {}))
@@ -628,6 +641,7 @@ class StructuredCaller(Generic[T]):
     ) -> tuple[AIMessage, str]:
         """One request with the pinned method, or the endpoint's negotiated one (switching on refusals)."""
         key = self.endpoint
+        before = _methods.snapshot(key)
         while True:
             method = self._pinned or _methods.current(key)
             if method is None:  # pragma: no cover - the last refusal re-raises below
@@ -650,7 +664,9 @@ class StructuredCaller(Generic[T]):
                     + (then if nxt else "no structured method left")
                 )
                 self._announced = True
-                if nxt is None:
+                if nxt is None:  # this request is at fault (its size, say), not every method: forget it
+                    _methods.restore(key, before)
+                    record.notes.append("every structured method refused this request: the endpoint's methods are kept")
                     raise
                 continue
             if not self._pinned:

@@ -121,7 +121,7 @@ def test_one_profocus_step_through_the_real_server_records_the_servers_usage(lla
         graph = build_graph().compile(store=InMemoryStore())
         out = asyncio.run(graph.ainvoke(initial_state(ep.task()), {"recursion_limit": 100}, context=ctx))
 
-    assert out["stop_reason"] in ("decided", "max_steps") and len(out["steps_log"]) == 1
+    assert out["stop_reason"] in ("decided", "step-cap") and len(out["steps_log"]) == 1, out["stop_reason"]
     calls = [c for c in out["calls"] if c["model"] == "openai:gemma-3-270m"]
     assert {c["call"] for c in calls} >= {"query", "value", "decide"}
     # llama-cpp-python refuses json_schema (HTTP 500 naming response_format): refused once, never retried

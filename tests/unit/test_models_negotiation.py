@@ -63,7 +63,14 @@ def completion(content: str, *, finish: str = "stop", tokens=(40, 9)) -> Reply:
 def caller(srv: FakeOpenAIServer, *extra: str, role: str = "orchestrator") -> StructuredCaller:
     cfg = load_models_config(
         preset="local-llama",
-        overrides=[f"*.base_url={srv.url}", "*.timeout=5", "*.backoff=0.01", "*.backoff_max=0.02", *extra],
+        overrides=[
+            f"*.base_url={srv.url}",
+            "*.timeout=5",
+            "*.backoff=0.01",
+            "*.backoff_max=0.02",
+            "*.max_tokens=256",
+            *extra,
+        ],
     )
     spec = cfg.role(role)
     return StructuredCaller(load_chat_model(spec, role=role), spec, roles=(role,))
@@ -234,3 +241,15 @@ def test_json_mode_with_the_schema_against_the_random_fake_server():
         out, rec = ask(c, Decision)
     assert isinstance(out, Decision) and rec.fallback is None and srv.stats()["outcomes"] == {"ok": 1}
     assert srv.requests[0]["response_format"]["schema"]["title"] == "Decision"
+
+
+def test_a_request_every_method_refuses_does_not_poison_the_endpoint(server):
+    too_long = Reply.error(400, "Requested tokens (9000) exceed context window of 8192")
+    server.script = [too_long] * 5 + [completion('{"sufficient": true}')]
+    c = caller(server)
+    with pytest.raises(ModelError) as info:
+        ask(c, fallback=Sufficiency(sufficient=False))
+    assert server.hits == len(AUTO_ORDER) and "exceed context window" in str(info.value)
+    assert c.refused_methods == {} and c.method is None  # the next call negotiates afresh
+    out, _ = ask(c)
+    assert out.sufficient and c.method == "json_schema"

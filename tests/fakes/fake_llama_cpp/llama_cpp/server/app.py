@@ -60,6 +60,7 @@ def main(argv: list[str] | None = None) -> None:
     p.add_argument("--port", type=int, default=8000)
     p.add_argument("--n_ctx", type=int, default=2048)
     p.add_argument("--n_threads", type=int)
+    p.add_argument("--cache")
     args = p.parse_args(argv)
     server = FakeOpenAIServer(script=[answer], repeat_last=True, models=(args.model_alias or args.model,))
     server.host, server.port = args.host, args.port
