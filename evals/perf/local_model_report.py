@@ -8,7 +8,9 @@ the same episodes with the offline roles, and prints, in Markdown:
   of a cut or broken reply, or a repair turn), fallen back — plus replies cut at ``max_tokens`` and
   structured-method switches;
 * per run: episodes, errored episodes, NE / SR / OSR / SPL / nDTW against the offline run of the same
-  episodes, and the episode's fallbacks by reason.
+  episodes, and the fallbacks by reason: a call's (its structured output failed past the repair turn)
+  and the roles' own (a decision naming no candidate, a missing semantic value: the reply was valid JSON,
+  its content was not usable).
 
     python evals/perf/local_model_report.py --local runs/local/mp3d-profocus --offline runs/offline/mp3d-profocus
 """
@@ -24,7 +26,7 @@ from typing import Any
 
 TRUNCATED = "reply truncated at max_tokens"
 REPAIRED = ("broken JSON repaired", "the truncated reply was repaired")
-SWITCH = "switched to "
+SWITCHES = ("switched to ", "negotiated for this endpoint")
 
 
 def records(folder: Path) -> list[dict[str, Any]]:
@@ -54,7 +56,7 @@ def role_table(runs: dict[str, list[dict[str, Any]]]) -> list[str]:
                     by[f"{c['role']}/{c['call']}"].append(c)
     head = (
         "| role/call | calls | prompt tokens | completion tokens | median s | p90 s | valid at once | "
-        "after repair | fallen back | cut at max_tokens | method switches |"
+        "after repair | fallen back (call) | cut at max_tokens | method notes |"
     )
     out = [head, "|" + "---|" * 11]
     total: list[dict[str, Any]] = []
@@ -70,7 +72,7 @@ def _row(key: str, calls: list[dict[str, Any]]) -> str:
     secs = sorted(c["seconds"] for c in calls)
     kinds = Counter(outcome(c) for c in calls)
     cut = sum(n.startswith(TRUNCATED) for c in calls for n in c.get("notes", []))
-    switches = sum(SWITCH in n for c in calls for n in c.get("notes", []))
+    switches = sum(any(s in n for s in SWITCHES) for c in calls for n in c.get("notes", []))
     p90 = secs[min(len(secs) - 1, int(0.9 * len(secs)))]
     return (
         f"| {key} | {len(calls)} | {sum(c['input_tokens'] for c in calls)} | {sum(c['output_tokens'] for c in calls)} "
@@ -117,8 +119,13 @@ def fallback_reasons(runs: dict[str, list[dict[str, Any]]]) -> list[str]:
                 if c.get("fallback"):
                     reasons[f"{c['role']}/{c['call']}: " + c["fallback"].split(":", 1)[0]] += 1
             for f in r.get("fallbacks") or []:
-                text = f if isinstance(f, str) else json.dumps(f)
-                reasons["episode: " + text[:70]] += 1
+                if isinstance(f, dict):
+                    why = str(f.get("reason", "")).split(";", 1)[0]
+                    reasons[
+                        f"role {f.get('role')}/{f.get('call')}: {f.get('id', '').rsplit(':', 1)[-1]} ({why[:60]})"
+                    ] += 1
+                else:
+                    reasons[f"role: {str(f)[:70]}"] += 1
     return [f"- {n} × {k}" for k, n in reasons.most_common()]
 
 
@@ -132,7 +139,7 @@ def main() -> None:
     print("\n".join(role_table(runs)), "\n")
     pairs = [(p.name, runs[str(p)], off) for p, off in zip(args.local, offline)]
     print("\n".join(metrics_table(pairs)), "\n")
-    print("Fallbacks by reason (calls, then episodes' recorded fallbacks):")
+    print("Fallbacks by reason (calls whose structured output failed, then the roles' recorded fallbacks):")
     print("\n".join(fallback_reasons(runs)))
 
 
