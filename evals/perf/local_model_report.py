@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import re
 import statistics
 from collections import Counter, defaultdict
 from pathlib import Path
@@ -26,6 +27,11 @@ from typing import Any
 
 TRUNCATED = "reply truncated at max_tokens"
 REPAIRED = ("broken JSON repaired", "the truncated reply was repaired")
+CALL_FALLBACK = (
+    "invalid output after",
+    "model failed after",
+    "model declined",
+)  # a call's own fallback, as a role records it
 SWITCHES = ("switched to ", "negotiated for this endpoint")
 
 
@@ -48,36 +54,58 @@ def pct(n: int, d: int) -> str:
 
 
 def role_table(runs: dict[str, list[dict[str, Any]]]) -> list[str]:
+    """One row per role/call of the model calls that reached the server (cache hits are counted apart:
+    their tokens and seconds are not this run's), and a total row."""
     by: dict[str, list[dict[str, Any]]] = defaultdict(list)
+    hits: Counter[str] = Counter()
+    unusable: Counter[str] = Counter()
     for recs in runs.values():
         for r in recs:
             for c in r.get("calls", []):
-                if c.get("model", "offline") != "offline" and not c.get("cache_hit"):
-                    by[f"{c['role']}/{c['call']}"].append(c)
+                if c.get("model", "offline") == "offline":
+                    continue
+                key = f"{c['role']}/{c['call']}"
+                if c.get("cache_hit"):
+                    hits[key] += 1
+                else:
+                    by[key].append(c)
+            for f in r.get("fallbacks") or []:
+                if isinstance(f, dict) and not str(f.get("reason", "")).startswith(CALL_FALLBACK):
+                    unusable[_call_key(f, r)] += 1
     head = (
         "| role/call | calls | prompt tokens | completion tokens | median s | p90 s | valid at once | "
-        "after repair | fallen back (call) | cut at max_tokens | method notes |"
+        "after repair | fallen back (call) | cut at max_tokens | method notes | content unusable | cache hits |"
     )
-    out = [head, "|" + "---|" * 11]
+    out = [head, "|" + "---|" * 13]
     total: list[dict[str, Any]] = []
     for key in sorted(by):
-        out.append(_row(key, by[key]))
+        out.append(_row(key, by[key], unusable[key], hits[key]))
         total += by[key]
     if total:
-        out.append(_row("**all**", total))
+        out.append(_row("**all**", total, sum(unusable[k] for k in by), sum(hits.values())))
     return out
 
 
-def _row(key: str, calls: list[dict[str, Any]]) -> str:
+def _call_key(fallback: dict[str, Any], record: dict[str, Any]) -> str:
+    """The role/call a role's fallback belongs to: its own, or the one model call of that role in the
+    episode when the names differ (the NavGPT-style decider's calls are ``navgpt``, its fallbacks ``decide``)."""
+    key = f"{fallback.get('role')}/{fallback.get('call')}"
+    mine = {f"{c['role']}/{c['call']}" for c in record.get("calls", []) if c["role"] == fallback.get("role")}
+    mine = {k for k in mine if k != f"{fallback.get('role')}/detect"}
+    return next(iter(mine)) if key not in mine and len(mine) == 1 else key
+
+
+def _row(key: str, calls: list[dict[str, Any]], unusable: int, hits: int) -> str:
     secs = sorted(c["seconds"] for c in calls)
     kinds = Counter(outcome(c) for c in calls)
     cut = sum(n.startswith(TRUNCATED) for c in calls for n in c.get("notes", []))
     switches = sum(any(s in n for s in SWITCHES) for c in calls for n in c.get("notes", []))
     p90 = secs[min(len(secs) - 1, int(0.9 * len(secs)))]
+    n = len(calls)
     return (
-        f"| {key} | {len(calls)} | {sum(c['input_tokens'] for c in calls)} | {sum(c['output_tokens'] for c in calls)} "
-        f"| {statistics.median(secs):.1f} | {p90:.1f} | {pct(kinds['valid'], len(calls))} "
-        f"| {pct(kinds['repaired'], len(calls))} | {pct(kinds['fallback'], len(calls))} | {cut} | {switches} |"
+        f"| {key} | {n} | {sum(c['input_tokens'] for c in calls)} | {sum(c['output_tokens'] for c in calls)} "
+        f"| {statistics.median(secs):.1f} | {p90:.1f} | {pct(kinds['valid'], n)} "
+        f"| {pct(kinds['repaired'], n)} | {pct(kinds['fallback'], n)} | {cut} | {switches} | {unusable} | {hits} |"
     )
 
 
@@ -111,22 +139,32 @@ def _metrics_row(name: str, label: str, recs: list[dict[str, Any]]) -> str:
     )
 
 
+def reason_kind(reason: str) -> str:
+    """A fallback's reason with its particulars (quoted names, waypoint labels, numbers, the
+    validation details) taken out, so that like reasons count together."""
+    kind = reason.split(": ValidationError", 1)[0]
+    kind = re.sub(r"'[^']*'", "'…'", kind)
+    kind = re.sub(r"\bW\d+\b", "W#", kind)
+    kind = re.sub(r"\d+(\.\d+)?", "#", kind)
+    return kind[:100]
+
+
 def fallback_reasons(runs: dict[str, list[dict[str, Any]]]) -> list[str]:
+    """The recorded fallbacks by role/call and kind of reason: a call's (its structured output failed
+    past the repair turn: the role then takes its fallback, recorded again among the episode's
+    fallbacks) and the roles' own (the reply was valid JSON, its content was not usable)."""
     reasons: Counter[str] = Counter()
     for recs in runs.values():
         for r in recs:
             for c in r.get("calls", []):
                 if c.get("fallback"):
-                    reasons[f"{c['role']}/{c['call']}: " + c["fallback"].split(":", 1)[0]] += 1
+                    reasons[f"call {c['role']}/{c['call']}: {reason_kind(c['fallback'])}"] += 1
             for f in r.get("fallbacks") or []:
                 if isinstance(f, dict):
-                    why = str(f.get("reason", "")).split(";", 1)[0]
-                    reasons[
-                        f"role {f.get('role')}/{f.get('call')}: {f.get('id', '').rsplit(':', 1)[-1]} ({why[:60]})"
-                    ] += 1
+                    reasons[f"role {f.get('role')}/{f.get('call')}: {reason_kind(str(f.get('reason', '')))}"] += 1
                 else:
-                    reasons[f"role: {str(f)[:70]}"] += 1
-    return [f"- {n} × {k}" for k, n in reasons.most_common()]
+                    reasons[f"role: {reason_kind(str(f))}"] += 1
+    return [f"- {n} × {k}" for k, n in sorted(reasons.items(), key=lambda kv: (-kv[1], kv[0]))]
 
 
 def main() -> None:
