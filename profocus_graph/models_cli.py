@@ -242,8 +242,12 @@ def local_server(
     ] = None,
     log: Annotated[str | None, typer.Option(help="write the server's own log here (default: this console)")] = None,
     prompt_cache: Annotated[
-        bool, typer.Option(help="keep evaluated prompts in RAM (2 GB) so prompts sharing a prefix skip it")
-    ] = True,
+        bool,
+        typer.Option(
+            help="keep evaluated prompts in RAM so prompts sharing a prefix skip it. Off by default: with a "
+            "large-vocabulary model (Gemma: 262k) each entry holds ≈ 0.5 GB its 2 GB cap does not count"
+        ),
+    ] = False,
 ) -> None:
     """Serve a local model with llama.cpp (llama-cpp-python) on 127.0.0.1 for the `local-llama` preset; Ctrl-C stops it."""
     import signal

@@ -114,14 +114,17 @@ def server_command(
     n_ctx: int = 8192,
     alias: str = LOCAL_MODEL_ALIAS,
     threads: int | None = None,
-    prompt_cache: bool = True,
+    prompt_cache: bool = False,
     extra: Sequence[str] = (),
 ) -> list[str]:
     """The ``python -m llama_cpp.server …`` command line (what the README shows, with these values).
 
-    ``prompt_cache`` keeps evaluated prompts in RAM (``--cache True``, 2 GB) so a call whose prompt
-    starts like an earlier one's (the same role's system message and instruction, a step later) only
-    evaluates the rest; without it the server reuses only the previous request's prefix."""
+    ``prompt_cache`` keeps evaluated prompts in RAM (``--cache True``) so a call whose prompt starts like
+    an earlier one's only evaluates the rest; without it the server still reuses the previous request's
+    prefix. Off by default: llama-cpp-python 0.3.x caps that cache by the context state alone (≈ 20 MB
+    an entry here) while each entry also copies the logits buffer (n_batch × n_vocab floats: 512 ×
+    262,144 × 4 B ≈ 537 MB for Gemma 3's vocabulary), so its "2 GB" grew to 18.6 GB resident and the
+    kernel killed the server after ≈ 20 requests of an evaluation on this machine (twice)."""
     cmd = [python, "-m", "llama_cpp.server", "--model", str(model), "--model_alias", alias]
     cmd += ["--host", host, "--port", str(port), "--n_ctx", str(n_ctx)]
     if threads:
@@ -146,7 +149,7 @@ class LocalServer:
         n_ctx: int = 8192,
         alias: str = LOCAL_MODEL_ALIAS,
         threads: int | None = None,
-        prompt_cache: bool = True,
+        prompt_cache: bool = False,
         log: IO[Any] | None = None,
         ready_timeout: float = 180.0,
     ) -> None:

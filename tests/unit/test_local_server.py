@@ -23,7 +23,7 @@ from typer.testing import CliRunner
 
 from profocus_graph.cli import app
 from profocus_graph.errors import ConfigError
-from profocus_graph.models.local import MODEL_ENV, PYTHON_ENV, LocalServer, find_model, llama_python
+from profocus_graph.models.local import MODEL_ENV, PYTHON_ENV, LocalServer, find_model, llama_python, server_command
 from profocus_graph.models.structured import TRUNCATED_NOTE
 
 FAKES = Path(__file__).resolve().parents[1] / "fakes" / "fake_llama_cpp"
@@ -110,6 +110,14 @@ def test_the_server_starts_serves_the_preset_and_stops(fake_llama, tmp_path):
     assert caller.method == "json_mode_schema" and "response_format" in caller.refused_methods["json_schema"]
     assert f"{TRUNCATED_NOTE} after 1 tokens (max_tokens=1)" in rec.notes
     assert rec.fallback is None or "cut at max_tokens=1" in rec.fallback  # repaired, or fallen back saying why
+
+
+def test_the_ram_prompt_cache_is_opt_in(fake_llama):
+    # llama-cpp-python's RAM cache does not count the logits it copies (≈ 0.5 GB an entry for Gemma):
+    # it grew the server to 18.6 GB and got it killed, so the default server runs without it
+    assert "--cache" not in server_command(fake_llama, python="py")
+    assert server_command(fake_llama, python="py", prompt_cache=True)[-2:] == ["--cache", "True"]
+    assert "--cache" not in LocalServer(fake_llama, port=free_port()).command
 
 
 def test_a_port_already_serving_is_refused(fake_llama):
