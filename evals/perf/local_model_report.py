@@ -143,7 +143,7 @@ def reason_kind(reason: str) -> str:
     """A fallback's reason with its particulars (quoted names, waypoint labels, numbers, the
     validation details) taken out, so that like reasons count together."""
     kind = reason.split(": ValidationError", 1)[0]
-    kind = re.sub(r"'[^']*'", "'…'", kind)
+    kind = re.sub(r"\"[^\"]*\"|'[^']*'", "'…'", kind)  # a repr quotes with " when the text has a '"
     kind = re.sub(r"\bW\d+\b", "W#", kind)
     kind = re.sub(r"\d+(\.\d+)?", "#", kind)
     return kind[:100]

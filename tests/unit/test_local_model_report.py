@@ -62,7 +62,11 @@ LOCAL = [
         "error": None,
         "calls": [call("decider", "navgpt", 20.0, 1000, 30)],
         "fallbacks": [
-            {"role": "decider", "call": "decide", "reason": "named '180 degrees' twice, not a candidate; took W3"}
+            {
+                "role": "decider",
+                "call": "decide",
+                "reason": 'named "when action is \'move" twice, not a candidate; took W3',
+            }
         ],
     },
 ]
