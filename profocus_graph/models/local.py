@@ -123,7 +123,7 @@ def server_command(
     an earlier one's only evaluates the rest; without it the server still reuses the previous request's
     prefix. Off by default: llama-cpp-python 0.3.x caps that cache by the context state alone (≈ 20 MB
     an entry here) while each entry also copies the logits buffer (n_batch × n_vocab floats: 512 ×
-    262,144 × 4 B ≈ 537 MB for Gemma 3's vocabulary), so its "2 GB" grew to 18.6 GB resident and the
+    262,144 × 4 B ≈ 537 MB for Gemma 3's vocabulary), so its "2 GB" grew to 18.6–23.4 GB resident and the
     kernel killed the server after ≈ 20 requests of an evaluation on this machine (twice)."""
     cmd = [python, "-m", "llama_cpp.server", "--model", str(model), "--model_alias", alias]
     cmd += ["--host", host, "--port", str(port), "--n_ctx", str(n_ctx)]
