@@ -88,7 +88,8 @@ def role_table(runs: dict[str, list[dict[str, Any]]]) -> list[str]:
 
 def _call_key(fallback: dict[str, Any], record: dict[str, Any]) -> str:
     """The role/call a role's fallback belongs to: its own, or the one model call of that role in the
-    episode when the names differ (the NavGPT-style decider's calls are ``navgpt``, its fallbacks ``decide``)."""
+    episode when the names differ (records written before the NavGPT-style decider's fallbacks were filed
+    under its ``navgpt`` calls named them ``decide``)."""
     key = f"{fallback.get('role')}/{fallback.get('call')}"
     mine = {f"{c['role']}/{c['call']}" for c in record.get("calls", []) if c["role"] == fallback.get("role")}
     mine = {k for k in mine if k != f"{fallback.get('role')}/detect"}

@@ -18,7 +18,7 @@ from profocus_graph.contracts import CallRecord
 from profocus_graph.datasets.episode import Episode, Task
 from profocus_graph.envs.base import NavEnv
 
-__all__ = ["Agent", "AgentResult", "SyncAgent"]
+__all__ = ["Agent", "AgentResult", "SyncAgent", "AgentError"]
 
 
 @dataclass
@@ -34,6 +34,17 @@ class AgentResult:
     """Every fallback taken: ``{step, role, call, reason}``."""
     prompt_refs: list[str] = field(default_factory=list)
     error: str | None = None
+
+
+class AgentError(Exception):
+    """An episode that failed after it had already spent something: ``partial`` holds what the agent
+    did up to the failure (its calls, fallbacks and steps), so the run still records what it cost.
+    The message is the original error's; ``__cause__`` is the original error."""
+
+    def __init__(self, cause: BaseException, partial: AgentResult):
+        super().__init__(str(cause))
+        self.cause_type = type(cause).__name__
+        self.partial = partial
 
 
 class Agent(ABC):

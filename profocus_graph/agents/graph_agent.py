@@ -9,12 +9,13 @@ from langchain_core.runnables import Runnable
 from langgraph.store.base import BaseStore
 from langgraph.store.memory import InMemoryStore
 
-from profocus_graph.agents.base import Agent, AgentResult
+from profocus_graph.agents.base import Agent, AgentError, AgentResult
 from profocus_graph.context import Context, agent_context
 from profocus_graph.contracts import CallRecord
 from profocus_graph.datasets.episode import Episode, Task
 from profocus_graph.envs.base import NavEnv
 from profocus_graph.errors import ConfigError
+from profocus_graph.state import append_unique
 
 __all__ = ["GraphAgent", "make_graph_agent", "initial_state"]
 
@@ -62,22 +63,36 @@ class GraphAgent(Agent):
         limit = 20 + ctx.max_steps * (12 + 2 * ctx.max_queries)
         config = {"recursion_limit": limit, "configurable": {"thread_id": task.instr_id}}
         out: dict[str, Any] = {}
-        async for mode, chunk in self.graph.astream(
-            initial_state(task), config, context=ctx, stream_mode=["updates", "values"]
-        ):
-            if mode == "values":
-                out = chunk
-            elif on_step is not None and "act" in chunk:
-                for log in (chunk["act"] or {}).get("steps_log") or []:
-                    on_step(log)
-        calls = [CallRecord(**{k: v for k, v in c.items() if k != "id"}) for c in out.get("calls") or []]
-        return AgentResult(
-            stopped=out.get("stop_reason") == "decided",
-            steps=out.get("steps_log") or [],
-            calls=calls,
-            fallbacks=out.get("fallbacks") or [],
-            prompt_refs=sorted({c.prompt_ref for c in calls if c.prompt_ref}),
-        )
+        try:
+            async for mode, chunk in self.graph.astream(
+                initial_state(task), config, context=ctx, stream_mode=["updates", "values"]
+            ):
+                if mode == "values":
+                    out = chunk
+                elif on_step is not None and "act" in chunk:
+                    for log in (chunk["act"] or {}).get("steps_log") or []:
+                        on_step(log)
+        except Exception as e:  # keep what the episode spent before it failed (calls, fallbacks, steps)
+            raise AgentError(e, _result(out, partial=True)) from e
+        return _result(out)
+
+
+def _result(out: dict[str, Any], *, partial: bool = False) -> AgentResult:
+    """The episode's result from the graph's last state; ``partial`` adds the current step's staged calls
+    and fallbacks (an act that never ran did not flush them)."""
+    raw = out.get("calls") or []
+    fallbacks = list(out.get("fallbacks") or [])
+    if partial:  # staged items stay in step_* after act has flushed them: merged by id, never twice
+        raw = append_unique(raw, out.get("step_calls"))
+        fallbacks = append_unique(fallbacks, out.get("step_fallbacks"))
+    calls = [CallRecord(**{k: v for k, v in c.items() if k != "id"}) for c in raw]
+    return AgentResult(
+        stopped=out.get("stop_reason") == "decided",
+        steps=out.get("steps_log") or [],
+        calls=calls,
+        fallbacks=fallbacks,
+        prompt_refs=sorted({c.prompt_ref for c in calls if c.prompt_ref}),
+    )
 
 
 def roles_for_models(models: Any = None, *, overrides: Sequence[str] = ()) -> Mapping[str, Runnable] | None:

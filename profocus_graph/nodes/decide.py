@@ -29,6 +29,8 @@ _DECIDER_KEY = {
     "navgpt": "navgpt_decider",
     "mapgpt": "mapgpt_decider",
 }
+_DECIDER_CALL = {"bd-mcts": "decide", "all-candidates": "decide", "navgpt": "navgpt", "mapgpt": "mapgpt"}
+"""The call name the decider's records carry (the LLM roles' own), so its fallbacks file under its calls."""
 
 
 class DecideUpdate(TypedDict, total=False):
@@ -65,7 +67,7 @@ async def _ask(
             inp,
             output=Decision,
             role="decider",
-            call="decide",
+            call=_DECIDER_CALL[ctx.reasoning],
             step=step,
             tag=f"d{attempt}",
         )
@@ -103,9 +105,10 @@ async def decide(state: ProFocusState, runtime: Runtime[Context]) -> DecideUpdat
         stop = {"action": "stop", "target": None, "reason": "no candidate left to explore", "forced": True}
         return {"decision": stop, "step_calls": [], "step_fallbacks": []}
     decision, target, wrong, calls, fallbacks = await _ask(state, ctx, prep)
+    call = _DECIDER_CALL[ctx.reasoning]
     for place in prep.lost:
         why = f"the kept view of {place} could not be read back from the store; shown without its image"
-        fallbacks.append(fallback_item(step=step, role="decider", call="decide", tag=f"lost-{place}", reason=why))
+        fallbacks.append(fallback_item(step=step, role="decider", call=call, tag=f"lost-{place}", reason=why))
     result: dict[str, Any] = {
         "action": decision.action if not wrong else "move",
         "target": target,
@@ -116,7 +119,7 @@ async def decide(state: ProFocusState, runtime: Runtime[Context]) -> DecideUpdat
         best = _best(cands)
         result.update(target=best.waypoint, fallback=True)
         reason = f"{wrong}, in both tries; took {best.label}"
-        fallbacks.append(fallback_item(step=step, role="decider", call="decide", tag="unknown", reason=reason))
+        fallbacks.append(fallback_item(step=step, role="decider", call=call, tag="unknown", reason=reason))
     if result["target"] is not None:
         result["option"] = prep.options.get(result["target"])
         result["jump"] = result["target"] not in {c.waypoint for c in cands}
