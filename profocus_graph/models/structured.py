@@ -45,24 +45,41 @@ from __future__ import annotations
 import asyncio
 import contextlib
 import contextvars
-import functools
 import json
-import re
-import socket
 import threading
 import time
 from collections.abc import Callable, Iterator, Sequence
 from typing import Any, Generic, TypeVar
 
-from langchain_core.messages import AIMessage, BaseMessage, HumanMessage, SystemMessage
+from langchain_core.messages import AIMessage, BaseMessage
 from pydantic import BaseModel, ValidationError
 from tenacity import AsyncRetrying, retry_if_exception, stop_after_attempt, wait_exponential_jitter
 
 from profocus_graph.contracts import CallRecord
-from profocus_graph.errors import EndpointError, ModelError
+from profocus_graph.errors import ModelError
 from profocus_graph.models.cache import ResponseCache, cache_key
 from profocus_graph.models.config import ModelSpec
-from profocus_graph.models.secrets import scrub
+from profocus_graph.models.failures import (
+    brief,
+    endpoint_error,
+    endpoint_fault,
+    endpoint_fix,
+    is_fatal,
+    is_retryable,
+    method_refused,
+)
+from profocus_graph.models.replies import (
+    TRUNCATED_NOTE,
+    TruncatedReply,
+    cut_reply,
+    fallback_reason,
+    is_truncated,
+    json_schema_of,
+    parse_reply,
+    repair_message,
+    reply_payload,
+    with_schema_prompt,
+)
 from profocus_graph.models.usage import NO_USAGE_NOTE, Usage, usage_of
 
 __all__ = [
@@ -84,170 +101,6 @@ __all__ = [
 T = TypeVar("T", bound=BaseModel)
 AUTO_ORDER = ("json_schema", "json_mode_schema", "function_calling", "json_mode", "prompt")
 """The order ``structured="auto"`` tries methods in, moving on only when the endpoint refuses one."""
-TRUNCATED_NOTE = "reply truncated at max_tokens (finish_reason=length)"
-"""The note a record carries for each reply cut at the token limit (what counts truncations)."""
-
-_THINK = re.compile(r"<think>.*?</think>", re.DOTALL | re.IGNORECASE)
-_BOX = re.compile(r"<\|(?:begin|end)_of_box\|>")  # GLM-4.5V wraps answers in these
-_FENCE = re.compile(r"```(?:json)?\s*(.*?)```", re.DOTALL)
-# What an error about the request's structured-output shape names (llama-cpp-python answers a
-# json_schema response_format with HTTP 500 and a pydantic error naming `response_format`).
-_STRUCTURED_TERMS = re.compile(
-    r"response_format|json_schema|json_object|guided_json|tool_choice|\btools?\b|function[ _]call", re.IGNORECASE
-)
-
-
-# --------------------------------------------------------------------------- errors
-def _status(exc: BaseException) -> int | None:
-    code = getattr(exc, "status_code", None)
-    if code is None:
-        code = getattr(getattr(exc, "response", None), "status_code", None)
-    return code if isinstance(code, int) else None
-
-
-def _chain(exc: BaseException) -> list[BaseException]:
-    """The exception and its causes (``__cause__``, else ``__context__``), outermost first."""
-    out: list[BaseException] = []
-    cur: BaseException | None = exc
-    while cur is not None and len(out) < 16 and cur not in out:
-        out.append(cur)
-        cur = cur.__cause__ or cur.__context__
-    return out
-
-
-def endpoint_fault(exc: BaseException) -> str | None:
-    """What is wrong with the endpoint itself, when no retry can help: ``unreachable`` (connection
-    refused), ``dns`` (the host name does not resolve), ``auth`` (401/403: key refused) or ``model``
-    (404: the server does not serve the model, or the URL path is wrong). None for anything else."""
-    for e in _chain(exc):
-        if isinstance(e, socket.gaierror):
-            return "dns"
-        if isinstance(e, ConnectionRefusedError):
-            return "unreachable"
-    code = _status(exc)
-    if code in (401, 403):
-        return "auth"
-    if code == 404:
-        return "model"
-    return None
-
-
-def is_retryable(exc: BaseException) -> bool:
-    """Rate limits, timeouts, 5xx and connection errors (provider-neutral where possible) — but never a
-    refused connection, an unknown host, a refused key or an unknown model (:func:`endpoint_fault`),
-    nor a refused structured method (a 5xx naming ``response_format``: :func:`method_refused`)."""
-    if endpoint_fault(exc) is not None or method_refused(exc, proven=True):
-        return False
-    flag = getattr(exc, "is_retryable", None)  # langchain-core 1.9 ModelError subclasses
-    if isinstance(flag, bool):
-        return flag
-    if isinstance(exc, (asyncio.TimeoutError, TimeoutError, ConnectionError)):
-        return True
-    code = _status(exc)
-    if code is not None:
-        return code in (408, 409, 429) or code >= 500
-    name = type(exc).__name__
-    return any(s in name for s in ("Timeout", "Connection", "RateLimit", "InternalServer", "ServiceUnavailable"))
-
-
-def _fatal(exc: BaseException) -> bool:
-    """Errors a run must stop on even when a fallback exists (bad key, unknown model, a request the
-    provider refuses, a bug). Exhausted transient errors, refusals and context overflow fall back."""
-    from langchain_core.exceptions import ContextOverflowError, ModelRefusalError
-
-    return not (is_retryable(exc) or isinstance(exc, (ContextOverflowError, ModelRefusalError)))
-
-
-def method_refused(exc: BaseException, *, proven: bool = False) -> bool:
-    """The endpoint refused the request's structured-output shape, so another method may work.
-
-    True for a method the integration does not offer (``NotImplementedError``) and for an HTTP 4xx/5xx
-    whose message names the shape (``response_format``, ``json_schema``, ``tools``, ``tool_choice``, …).
-    A bare 400/422 counts too unless the method is ``proven`` (it has worked at this endpoint: the
-    400 is then about this request — its length, say — not the method). Never a refused key, an
-    unknown model, a rate limit, a timeout, a context overflow or a model's refusal to answer.
-    """
-    if isinstance(exc, NotImplementedError):
-        return True
-    from langchain_core.exceptions import ContextOverflowError, ModelRefusalError
-
-    if isinstance(exc, (ContextOverflowError, ModelRefusalError)) or endpoint_fault(exc) is not None:
-        return False
-    code = _status(exc)
-    if code in (408, 409, 429):
-        return False
-    if code is not None and code >= 400 and _STRUCTURED_TERMS.search(str(exc)):
-        return True
-    bad_request = code in (400, 422) or type(exc).__name__ in ("ModelInvalidRequestError", "BadRequestError")
-    return bad_request and not proven
-
-
-def _brief(exc: BaseException) -> str:
-    """One line naming the error and the provider's message, secrets scrubbed."""
-    text = str(exc).replace("\n", " ")
-    root = _chain(exc)[-1]
-    if root is not exc and str(root) and str(root) not in text:  # e.g. "Connect call failed ('127.0.0.1', 9)"
-        text += f" ({str(root).strip()})"
-    return scrub(f"{type(exc).__name__}: {text[:300]}")
-
-
-_WHAT = {
-    "unreachable": "is unreachable (connection refused)",
-    "dns": "has a host name that does not resolve",
-    "auth": "refused the API key",
-    "model": "does not serve the model",
-    "down": "failed call after call past its retries",
-}
-
-
-def endpoint_fix(kind: str, spec: ModelSpec, roles: Sequence[str]) -> str:
-    """What to do about an :func:`endpoint_fault` (or ``down``) of the endpoint ``spec`` names."""
-    from profocus_graph.models.config import MODEL_ROLES
-
-    everyone = set(roles) >= set(MODEL_ROLES)
-    key = "'*" if everyone else (roles[0] if roles else "ROLE")
-    used = "" if everyone or len(roles) < 2 else f" (the endpoint of {', '.join(roles)})"
-
-    def setting(field: str, value: str) -> str:
-        return f"--set {key}.{field}={value}'" if everyone else f"--set {key}.{field}={value}{used}"
-
-    url = spec.base_url or "the provider's default endpoint"
-    if kind == "unreachable":
-        return (
-            f"start the model server at {url}, or point the roles at a running one with {setting('base_url', 'URL')} "
-            "(`profocus models check` tests it)"
-        )
-    if kind == "dns":
-        return f"correct the host name in {url}: {setting('base_url', 'URL')}"
-    if kind == "auth":
-        if spec.api_key_env:
-            return (
-                f"check the key in ${spec.api_key_env}, or name the variable that holds this server's key: "
-                f"{setting('api_key_env', 'NAME')}"
-            )
-        return f"this server needs a key: {setting('api_key_env', 'NAME')} and export NAME=<key>"
-    if kind == "model":
-        return (
-            f"{url} does not serve {spec.model_name!r} (or its path is wrong: OpenAI-compatible servers answer "
-            f"under …/v1): {setting('model', 'PROVIDER:NAME')} with a name from {url.rstrip('/')}/models"
-        )
-    return (
-        f"check the server at {url} (its logs, its load), or give it more room: {setting('timeout', 'S')}, "
-        f"{setting('max_retries', 'N')}"
-    )
-
-
-def endpoint_error(
-    kind: str, exc: BaseException | None, *, record: CallRecord, spec: ModelSpec, label: str, roles: Sequence[str]
-) -> EndpointError:
-    """An :class:`EndpointError` in one paragraph: role/call, provider:model, base URL, the error, the fix."""
-    detail = _brief(exc) if exc is not None else ""
-    url = spec.base_url or "(the provider's default endpoint)"
-    fix = endpoint_fix(kind, spec, roles)
-    message = f"{record.role}/{record.call}: {label} at {url} {_WHAT.get(kind, 'failed')}: {detail}. Fix: {fix}."
-    return EndpointError(
-        message, role=record.role, model=label, base_url=spec.base_url, kind=kind, detail=detail, fix=fix
-    )
 
 
 class CacheMiss(Exception):  # noqa: N818 - a signal, not an error: raised only in replay probes
@@ -266,135 +119,6 @@ def replay_only() -> Iterator[None]:
         yield
     finally:
         _REPLAY_ONLY.reset(token)
-
-
-# --------------------------------------------------------------------------- parsing
-def _text(content: Any) -> str:
-    if isinstance(content, str):
-        return content
-    parts = []
-    for block in content or []:
-        if isinstance(block, str):
-            parts.append(block)
-        elif isinstance(block, dict) and block.get("type") == "text":
-            parts.append(str(block.get("text", "")))
-    return "".join(parts)
-
-
-def _payload(raw: AIMessage, method: str) -> Any:
-    """What the model answered: tool-call arguments for function calling, else the text."""
-    if method == "function_calling":
-        if raw.tool_calls:
-            return raw.tool_calls[0]["args"]
-        if raw.invalid_tool_calls:
-            return raw.invalid_tool_calls[0].get("args") or ""
-    return _text(raw.content)
-
-
-def parse_reply(payload: Any, schema: type[T]) -> tuple[T, list[str]]:
-    """Validate a reply (dict or text) against ``schema``; returns the object and repair notes.
-
-    Raises ``ValueError`` (pydantic's ``ValidationError`` is one) when nothing valid can be read.
-    """
-    notes: list[str] = []
-    if isinstance(payload, str):
-        text = _BOX.sub("", _THINK.sub("", payload)).strip()
-        fenced = _FENCE.search(text)
-        if fenced:
-            text = fenced.group(1).strip()
-        start, end = text.find("{"), text.rfind("}")
-        candidate = text[start : end + 1] if 0 <= start < end else text
-        try:
-            data = json.loads(candidate)
-        except json.JSONDecodeError:
-            import json_repair
-
-            data = json_repair.loads(text[start:] if start >= 0 else text)
-            if not isinstance(data, dict) or not data:
-                raise ValueError(f"the reply holds no JSON object: {payload[:120]!r}") from None
-            notes.append("broken JSON repaired with json_repair")
-    else:
-        data = payload
-    if not isinstance(data, dict):
-        raise ValueError(f"expected a JSON object, got {type(data).__name__}")
-    return schema.model_validate(data), notes
-
-
-@functools.lru_cache(maxsize=64)
-def _json_schema(schema: type[BaseModel]) -> dict[str, Any]:
-    return schema.model_json_schema()
-
-
-def _schema_prompt(schema: dict[str, Any]) -> str:
-    return (
-        "Reply with one JSON object and nothing else (no prose, no code fence). "
-        "It must validate against this JSON schema:\n" + json.dumps(schema, separators=(",", ":"))
-    )
-
-
-def _with_schema_prompt(messages: Sequence[BaseMessage], schema: dict[str, Any]) -> list[BaseMessage]:
-    msgs = list(messages)
-    instr = _schema_prompt(schema)
-    if msgs and isinstance(msgs[0], SystemMessage) and isinstance(msgs[0].content, str):
-        return [SystemMessage(content=msgs[0].content + "\n\n" + instr), *msgs[1:]]
-    return [SystemMessage(content=instr), *msgs]
-
-
-def _repair_message(error: BaseException, *, cut: bool = False) -> HumanMessage:
-    detail = error.errors(include_url=False) if isinstance(error, ValidationError) else str(error)
-    why = "was cut off at the length limit before the JSON object was complete, and " if cut else ""
-    again = (
-        "Reply again with only the JSON object, shorter: keep every text field to one short sentence."
-        if cut
-        else "Reply again with only the corrected JSON object."
-    )
-    return HumanMessage(
-        content=f"Your previous reply {why}could not be used: {json.dumps(detail, default=str)[:1500]}\n{again}"
-    )
-
-
-class TruncatedReply(ValueError):
-    """A reply cut at the token limit (``finish_reason: length``) that could not be read."""
-
-
-def _cut_reply(exc: BaseException) -> AIMessage | None:
-    """The reply inside the OpenAI SDK's ``LengthFinishReasonError`` (what its ``parse`` path, which
-    langchain-openai takes whenever ``response_format`` is set, raises for ``finish_reason: length``),
-    as a message with its usage; None for any other error."""
-    for e in _chain(exc):
-        completion = getattr(e, "completion", None)
-        if type(e).__name__ != "LengthFinishReasonError" or not getattr(completion, "choices", None):
-            continue
-        message = completion.choices[0].message
-        usage = getattr(completion, "usage", None)
-        meta: dict[str, Any] = {"finish_reason": "length", "model_name": getattr(completion, "model", None)}
-        if usage is None:
-            return AIMessage(content=message.content or "", response_metadata=meta)
-        details = getattr(usage, "prompt_tokens_details", None)
-        cached = int(getattr(details, "cached_tokens", 0) or 0)
-        tokens = {
-            "input_tokens": int(usage.prompt_tokens or 0),
-            "output_tokens": int(usage.completion_tokens or 0),
-            "total_tokens": int(usage.total_tokens or 0),
-            "input_token_details": {"cache_read": cached} if cached else {},
-        }
-        return AIMessage(content=message.content or "", response_metadata=meta, usage_metadata=tokens)
-    return None
-
-
-def _truncated(raw: AIMessage) -> bool:
-    """The reply stopped at the token limit (OpenAI-compatible ``length``; ``max_tokens`` elsewhere)."""
-    meta = getattr(raw, "response_metadata", None) or {}
-    reasons = {meta.get("finish_reason"), meta.get("stop_reason"), meta.get("normalized_finish_reason")}
-    return bool(reasons & {"length", "max_tokens"})
-
-
-def _fallback_reason(error: BaseException | None, record: CallRecord) -> str:
-    if isinstance(error, ValueError):
-        return f"invalid output after {record.repair_turns} repair turn: {_brief(error)}"
-    if error is not None and is_retryable(error):
-        return f"model failed after {record.retries} retries: {_brief(error)}"
-    return f"model declined: {_brief(error) if error is not None else 'no output'}"
 
 
 # --------------------------------------------------------------------------- negotiation
@@ -627,7 +351,7 @@ class StructuredCaller(Generic[T]):
                         record.retries += 1
                     out = await asyncio.wait_for(runnable.ainvoke(messages, config), timeout=guard)
         except Exception as e:
-            cut = _cut_reply(e)
+            cut = cut_reply(e)
             if cut is None:
                 raise
             return cut  # a reply, cut at the token limit: read (and repaired) like any other
@@ -646,21 +370,21 @@ class StructuredCaller(Generic[T]):
             method = self._pinned or _methods.current(key)
             if method is None:  # pragma: no cover - the last refusal re-raises below
                 raise ModelError(f"{record.role}/{record.call}: every structured method was refused")
-            msgs = _with_schema_prompt(messages, schema) if method in ("json_mode", "prompt") else messages
+            msgs = with_schema_prompt(messages, schema) if method in ("json_mode", "prompt") else messages
             try:
                 try:
                     runnable = self._runnable(method, schema)
                 except (ValueError, TypeError) as e:  # the integration does not offer this method
-                    raise NotImplementedError(_brief(e)) from e
+                    raise NotImplementedError(brief(e)) from e
                 raw = await self._request(runnable, msgs, record, config)
             except Exception as e:
                 if self._pinned or not method_refused(e, proven=_methods.proven(key, method)):
                     raise
-                nxt, switched = _methods.refuse(key, method, _brief(e))
+                nxt, switched = _methods.refuse(key, method, brief(e))
                 then = f"switched to {nxt} for this endpoint" if switched else f"the endpoint already uses {nxt}"
                 record.notes.append(
                     f"structured method {method} refused by {self.model_label} at "
-                    f"{self.spec.base_url or 'its default URL'} ({_brief(e)}); "
+                    f"{self.spec.base_url or 'its default URL'} ({brief(e)}); "
                     + (then if nxt else "no structured method left")
                 )
                 self._announced = True
@@ -707,7 +431,7 @@ class StructuredCaller(Generic[T]):
         """
         t0 = time.perf_counter()
         record.model = self.model_label
-        json_schema = _json_schema(schema)
+        json_schema = json_schema_of(schema)
         messages = list(messages)
         key = cache_key(
             identity=self.spec.identity(), messages=messages, schema=json_schema, method=self.spec.structured
@@ -776,10 +500,10 @@ class StructuredCaller(Generic[T]):
             if kind is not None:
                 err = endpoint_error(kind, e, record=record, spec=self.spec, label=self.model_label, roles=self.roles)
                 raise err from e
-            if _fatal(e) or fallback is None:
+            if is_fatal(e) or fallback is None:
                 raise ModelError(
                     f"{record.role}/{record.call} with {self.model_label} at {self.spec.base_url or 'its default URL'}: "
-                    f"{_brief(e)} (after {record.retries} retries){self._refusal_fix(e)}"
+                    f"{brief(e)} (after {record.retries} retries){self._refusal_fix(e)}"
                 ) from e
         usage = sum(spent, Usage())
         self._finish(record, usage, t0)
@@ -789,7 +513,7 @@ class StructuredCaller(Generic[T]):
             return out, answer, len(spent)
         if spent:
             self._failed_in_row = 0  # the endpoint answered; the answer was unusable
-        reason = _fallback_reason(error, record)
+        reason = fallback_reason(error, record)
         if fallback is None:
             raise ModelError(f"{record.role}/{record.call} with {self.model_label}: {reason}") from error
         record.fallback = reason
@@ -842,18 +566,18 @@ class StructuredCaller(Generic[T]):
         for turn in range(2):
             raw, method = await self._request_any_method(convo, json_schema, record, config)
             spent.append(usage_of(raw))
-            cut = _truncated(raw)
+            cut = is_truncated(raw)
             if cut:
                 record.notes.append(f"{TRUNCATED_NOTE} after {spent[-1].output_tokens} tokens ({self._cap()})")
             try:
-                out, notes = parse_reply(_payload(raw, method), schema)
+                out, notes = parse_reply(reply_payload(raw, method), schema)
             except ValueError as e:
-                error = TruncatedReply(f"{_brief(e)} (the reply was cut at {self._cap()})") if cut else e
+                error = TruncatedReply(f"{brief(e)} (the reply was cut at {self._cap()})") if cut else e
                 if turn == 0:
                     record.repair_turns += 1
-                    said = _payload(raw, method)
+                    said = reply_payload(raw, method)
                     said = said if isinstance(said, str) else json.dumps(said, default=str)
-                    convo = [*messages, AIMessage(content=said or "(empty reply)"), _repair_message(e, cut=cut)]
+                    convo = [*messages, AIMessage(content=said or "(empty reply)"), repair_message(e, cut=cut)]
                 continue
             record.notes.extend(notes)
             if cut:
