@@ -129,28 +129,35 @@ async def orchestrate(state: ProFocusState, runtime: Runtime[Context]) -> Orches
     if asked > 0 and ctx.speculate != "off":
         return await _speculative(state, ctx, inp, visit, asked)
     if two_call and asked > 0:
-        verdict = await ask_role(
-            ctx,
-            "sufficiency",
-            inp,
-            output=Sufficiency,
-            role="orchestrator",
-            call="sufficiency",
-            step=step,
-            tag=f"q{asked}",
-        )
+        verdict = await _ask_sufficiency(ctx, inp, step=step, asked=asked)
         visit.keep(verdict)
         if verdict.output.sufficient:
             return visit.update(None, "sufficient")
     if asked >= ctx.max_queries:
         return visit.update(None, "cap")
-    query = await ask_role(
-        ctx, _query_key(ctx), inp, output=VisualQuery, role="orchestrator", call="query", step=step, tag=f"q{asked}"
-    )
+    query = await _ask_query(ctx, inp, step=step, asked=asked)
     visit.keep(query)
     if not query.output.query:
         return visit.update(None, "sufficient" if asked else "no-query")
     return visit.update(_pending(query.output), None)
+
+
+def _ask_sufficiency(
+    ctx: Context, inp: OrchestratorInput, *, step: int, asked: int
+) -> Awaitable[RoleAnswer[Sufficiency]]:
+    """Eq. 6: is the evidence gathered so far enough (the two-call mode's check)?"""
+    tag = f"q{asked}"
+    return ask_role(
+        ctx, "sufficiency", inp, output=Sufficiency, role="orchestrator", call="sufficiency", step=step, tag=tag
+    )
+
+
+def _ask_query(ctx: Context, inp: OrchestratorInput, *, step: int, asked: int) -> Awaitable[RoleAnswer[VisualQuery]]:
+    """Eq. 4: the next visual query and its focus region (or none: sufficient)."""
+    tag = f"q{asked}"
+    return ask_role(
+        ctx, _query_key(ctx), inp, output=VisualQuery, role="orchestrator", call="query", step=step, tag=tag
+    )
 
 
 async def _speculative(
@@ -162,27 +169,8 @@ async def _speculative(
     more = asked < ctx.max_queries
     if not two_call and not more:
         return visit.update(None, "cap")  # merged mode at the cap: no call to make here
-    check = (
-        ask_role(
-            ctx,
-            "sufficiency",
-            inp,
-            output=Sufficiency,
-            role="orchestrator",
-            call="sufficiency",
-            step=step,
-            tag=f"q{asked}",
-        )
-        if two_call
-        else None
-    )
-    query = (
-        ask_role(
-            ctx, _query_key(ctx), inp, output=VisualQuery, role="orchestrator", call="query", step=step, tag=f"q{asked}"
-        )
-        if more
-        else None
-    )
+    check = _ask_sufficiency(ctx, inp, step=step, asked=asked) if two_call else None
+    query = _ask_query(ctx, inp, step=step, asked=asked) if more else None
     vinp = value_input(state, ctx) if ctx.speculate == "query+value" else None
     values = ask_values(ctx, vinp, step=step, tag=f"v@q{asked}") if vinp is not None else None
     verdict, next_query, valued = await _gather(check, query, values)
