@@ -18,7 +18,7 @@ from profocus_graph.contracts import CallRecord
 from profocus_graph.datasets.episode import Episode, Task
 from profocus_graph.envs.base import NavEnv
 
-__all__ = ["Agent", "AgentResult", "SyncAgent", "AgentError"]
+__all__ = ["Agent", "AgentResult", "SyncAgent", "attach_partial", "partial_of"]
 
 
 @dataclass
@@ -36,15 +36,18 @@ class AgentResult:
     error: str | None = None
 
 
-class AgentError(Exception):
-    """An episode that failed after it had already spent something: ``partial`` holds what the agent
-    did up to the failure (its calls, fallbacks and steps), so the run still records what it cost.
-    The message is the original error's; ``__cause__`` is the original error."""
+def attach_partial(exc: BaseException, partial: AgentResult) -> BaseException:
+    """Attach to ``exc`` what the agent did before it failed (its calls, fallbacks and steps), so a run
+    still records what the episode cost. The exception keeps its type (a :class:`ProFocusError` still
+    reaches the CLI's friendly message, a cache miss still reaches the preflight)."""
+    exc.profocus_partial = partial  # type: ignore[attr-defined]
+    return exc
 
-    def __init__(self, cause: BaseException, partial: AgentResult):
-        super().__init__(str(cause))
-        self.cause_type = type(cause).__name__
-        self.partial = partial
+
+def partial_of(exc: BaseException) -> AgentResult | None:
+    """What :func:`attach_partial` attached to ``exc``, if anything."""
+    got = getattr(exc, "profocus_partial", None)
+    return got if isinstance(got, AgentResult) else None
 
 
 class Agent(ABC):

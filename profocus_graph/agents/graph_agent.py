@@ -9,7 +9,7 @@ from langchain_core.runnables import Runnable
 from langgraph.store.base import BaseStore
 from langgraph.store.memory import InMemoryStore
 
-from profocus_graph.agents.base import Agent, AgentError, AgentResult
+from profocus_graph.agents.base import Agent, AgentResult, attach_partial
 from profocus_graph.context import Context, agent_context
 from profocus_graph.contracts import CallRecord
 from profocus_graph.datasets.episode import Episode, Task
@@ -73,7 +73,8 @@ class GraphAgent(Agent):
                     for log in (chunk["act"] or {}).get("steps_log") or []:
                         on_step(log)
         except Exception as e:  # keep what the episode spent before it failed (calls, fallbacks, steps)
-            raise AgentError(e, _result(out, partial=True)) from e
+            attach_partial(e, _result(out, partial=True))
+            raise
         return _result(out)
 
 

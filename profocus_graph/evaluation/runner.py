@@ -22,7 +22,7 @@ from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 from typing import Any, Protocol
 
-from profocus_graph.agents.base import Agent, AgentError, AgentResult
+from profocus_graph.agents.base import Agent, AgentResult, partial_of
 from profocus_graph.contracts import CallRecord
 from profocus_graph.datasets.episode import Episode
 from profocus_graph.envs.base import World
@@ -137,10 +137,9 @@ async def run_episode(
     try:
         result = await agent.arun(episode.task(), env, episode=episode if agent.uses_ground_truth else None)
     except Exception as e:  # noqa: BLE001 - one failed episode must not end a run of thousands
-        cause = e.__cause__ if isinstance(e, AgentError) and e.__cause__ is not None else e
-        spent = e.partial if isinstance(e, AgentError) else AgentResult(stopped=False)  # what it cost so far
-        result = replace(spent, stopped=False, error=scrub(f"{type(cause).__name__}: {cause}"))
-        error = scrub("".join(traceback.format_exception_only(type(cause), cause)).strip())
+        spent = partial_of(e) or AgentResult(stopped=False)  # what the episode cost before it failed
+        result = replace(spent, stopped=False, error=scrub(f"{type(e).__name__}: {e}"))
+        error = scrub("".join(traceback.format_exception_only(type(e), e)).strip())
     seconds = time.perf_counter() - t0
     trajectory = env.trajectory
     graph = env.graph
