@@ -146,7 +146,12 @@ class DevServer:
 
 
 def server_env(**extra: str) -> dict[str, str]:
-    env = {k: v for k, v in os.environ.items() if not k.startswith(("LANGSMITH_", "LANGCHAIN_"))}
+    """The server's environment: ours without tracing, and without ``PROFOCUS_DATA`` unless ``extra`` gives
+    it — CI exports that variable even where the folder is absent, and a server told of a data folder that
+    does not exist rightly warns at start."""
+    env = {
+        k: v for k, v in os.environ.items() if not k.startswith(("LANGSMITH_", "LANGCHAIN_")) and k != "PROFOCUS_DATA"
+    }
     env.update(
         LOG_JSON="true",
         LOG_COLOR="false",
