@@ -40,7 +40,9 @@ SWEEPS: dict[str, list[tuple[str, Sequence[Any]]]] = {
     "r2r": [
         ("length_prior", (5.0, 6.0, 7.0)),
         ("length_shrink", (0.2, 0.4, 0.6)),
-        ("overrun", (1.0, 1.5, 2.0)),
+        ("overrun", (0.5, 1.0, 1.5)),
+        ("backtrack", (0.1, 0.5, 1.0)),
+        ("lost_below", (0.0, 0.3, 0.5)),
         ("min_fraction", (0.6, 0.8, 1.0)),
         ("reached", (2.0, 2.5, 3.0)),
         ("room_sectors", (2, 3, 4)),
@@ -60,6 +62,7 @@ SWEEPS: dict[str, list[tuple[str, Sequence[Any]]]] = {
         ("w_search_ahead", (0.05, 0.15, 0.25)),
         ("w_search_stay", (0.0, 0.15, 0.3)),
         ("w_search_leave", (0.0, 0.1, 0.2)),
+        ("search_backtrack", (0.1, 0.5)),
     ],
 }
 """The sweeps behind the defaults: knob and the values tried, per dataset."""

@@ -40,7 +40,11 @@ For a route:
   passed over) before.
 * A distant candidate (reached back along known edges; MapGPT style and w/o BD-MCTS offer these
   too): its ``semantic_value`` minus ``backtrack + backtrack_per_metre · distance`` (+ the score
-  term); with no value, ``score − backtrack``, else ``unvalued − backtrack``.
+  term); with no value, ``score − backtrack``, else ``unvalued − backtrack``. A route pays
+  ``backtrack``, an object search the smaller ``search_backtrack``: jumping back abandons a route
+  (measured on R2R train: 661 jumps in 6,285 moves at 0.1, SR 17.5 % in the episodes that jumped),
+  while a search goes back to the branches it has not looked into — and so does a route that has
+  lost its way, where no adjacent candidate is worth ``lost_below``.
 * A candidate the agent has already stood on loses ``revisit``.
 
 The BD-MCTS score thus orders what the tree offers, but the decision re-reads the neighbours in
@@ -195,7 +199,7 @@ def should_stop(inp: DecideInput, sit: Situation, ranked: Sequence[tuple[float, 
     return _route_stop(inp, sit, max(sem, default=0.0))
 
 
-def _rank_value(c: DecisionCandidate, inp: DecideInput, sit: Situation, style: str) -> float:
+def _rank_value(c: DecisionCandidate, inp: DecideInput, sit: Situation, style: str, back: float) -> float:
     s = sit.settings
     past_labels = {x.label for x in inp.trajectory if x.step < inp.step}
     visited = {x.waypoint for x in inp.trajectory if x.step < inp.step}
@@ -209,17 +213,21 @@ def _rank_value(c: DecisionCandidate, inp: DecideInput, sit: Situation, style: s
         v, _ = waypoint_value(sit, heading=c.heading, elevation=c.elevation or 0.0, step=inp.step)
         v += bonus - (s.stale if seen_before else 0.0)
     elif c.semantic_value is not None:
-        v = c.semantic_value - s.backtrack - s.backtrack_per_metre * c.distance + bonus
+        v = c.semantic_value - back - s.backtrack_per_metre * c.distance + bonus
     elif c.score is not None:
-        v = c.score - s.backtrack
+        v = c.score - back
     else:
-        v = s.unvalued - s.backtrack
+        v = s.unvalued - back
     return v - (s.revisit if c.waypoint in visited else 0.0)
 
 
 def rank_candidates(inp: DecideInput, sit: Situation, style: str = "profocus") -> list[tuple[float, DecisionCandidate]]:
     """Every candidate with its ranking value, best first (see module doc; ties by label)."""
-    ranked = [(_rank_value(c, inp, sit, style), c) for c in inp.candidates]
+    s = sit.settings
+    near = [_rank_value(c, inp, sit, style, 0.0) for c in inp.candidates if c.adjacent]
+    lost = max(near, default=-math.inf) < s.lost_below
+    back = s.search_backtrack if sit.search or lost else s.backtrack
+    ranked = [(_rank_value(c, inp, sit, style, back), c) for c in inp.candidates]
     return sorted(ranked, key=lambda vc: (-vc[0], vc[1].label))
 
 

@@ -166,18 +166,25 @@ class OfflineSettings:
     """Degrees either side of a direction within which a cue is "that way"."""
     search_room_confirm: int = 8
     """After this many moves, a sighting of the target in a room other than the goal's also stops."""
+    search_backtrack: float = 0.1
+    """:attr:`backtrack` in an object search, where going back to a branch not yet looked into is
+    part of searching (a route that jumps back has lost its way: it pays the larger :attr:`backtrack`)."""
 
     # --- the decision (decider)
     margin: float = 0.05
     """Candidates within this of the best value are tied; adjacent ones then win."""
-    overrun: float = 1.5
+    overrun: float = 1.0
     """Moves allowed past the expected route length before stopping."""
     promising: float = 0.0
     """With every clause spent, stop when no candidate's value reaches this (0: off)."""
     revisit: float = 0.3
     """Penalty on a candidate the agent has already stood on."""
-    backtrack: float = 0.1
-    """Penalty on a distant candidate (reached back along known edges)."""
+    backtrack: float = 0.5
+    """Penalty on a distant candidate (reached back along known edges) when following a route
+    (:attr:`search_backtrack` in an object search)."""
+    lost_below: float = 0.3
+    """A route whose best adjacent candidate is worth less than this has lost its way: its distant
+    candidates pay :attr:`search_backtrack` instead of :attr:`backtrack`."""
     backtrack_per_metre: float = 0.02
     """Further penalty per metre to a distant candidate."""
     score_weight: float = 0.2
