@@ -447,6 +447,19 @@ def test_entering_a_room_is_confirmed_on_arrival_when_the_environment_names_it()
     assert told.progress.clause == 1  # with it, "enter the kitchen" is done on entering
 
 
+def test_no_clause_that_moves_is_done_where_the_episode_starts():
+    from profocus_graph.roles.offline.situation import situation
+
+    text = "Walk down the stairs. Turn left and stop by the sofa."
+    stairs = (ViewObject(name="stairs", heading=0.0, distance=1.0),)
+    assert situation(text, stairs, (), (), 0).progress.clause == 0  # at the start: not yet walked down
+    # one move later the clause is done: by the stairs on arrival, or by those seen at the start
+    assert situation(text, stairs, (), (_step(0),), 1).progress.clause == 1
+    assert situation(text, (), (), (_step(0, objects=stairs),), 1).progress.clause > 0
+    # a clause that only turns is still read at the start
+    assert situation("Turn left. Walk to the sofa.", (), (), (), 0).progress.clause == 0
+
+
 def test_leaving_a_room_for_another_is_done_in_the_other():
     from profocus_graph.roles.offline.situation import situation
 

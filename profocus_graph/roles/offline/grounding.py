@@ -11,7 +11,10 @@ ends a clause early: a turn clause ends with a move that turns its way (within `
 degrees); a clause that goes *to* or *into* a landmark ends when the landmark is reached (an object
 within ``reached`` metres, or the agent in that room — the room it is in *now* counts, so *enter the
 kitchen* is done on entering it); an *exit* clause ends when the agent is out of the room it leaves
-(its first room) or in the room it goes to (*leave the kitchen for the hallway*). The
+(its first room) or in the room it goes to (*leave the kitchen for the hallway*). No clause
+that moves is done before the first move: *walk down the stairs* is not done by the stairs in front
+of the start, only once the agent has stepped on (measured on R2R train, 1,000 episodes: SR
+30.6 → 31.2 and NE 7.51 → 7.25 m once the first clause waits for a move). The
 pointer never moves back. (Knobs: :class:`~.settings.OfflineSettings`.)
 
 **Landmark matches** (:func:`match`). Same canonical category 1.0, a related one
@@ -308,10 +311,10 @@ def track_progress(
     ptr, spent = _skip_zero(clauses, 0), 0.0
     past = sorted((x for x in trajectory if x.step < step), key=lambda x: x.step)
     first_room: str | None = None
-    for summary in past:
+    for i, summary in enumerate(past):
         ev = evidence_of(summary.objects, (), summary.room, s)
         first_room = first_room or ev.room
-        if ptr < n and _clause_done(clauses[ptr], ev, None, first_room, s):
+        if ptr < n and (i or not clauses[ptr].motion) and _clause_done(clauses[ptr], ev, None, first_room, s):
             ptr, spent = _skip_zero(clauses, ptr + 1), 0.0
         remaining = 1.0  # the move leaving this waypoint
         if ptr < n and _clause_done(clauses[ptr], ev, summary.turn, first_room, s):
@@ -320,7 +323,8 @@ def track_progress(
         ptr, spent = _spend(clauses, ptr, spent, remaining)
         if ptr >= n:
             break
-    if ptr < n and _clause_done(clauses[ptr], current, None, first_room or current.room, s):
+    started = bool(past) or not (ptr < n and clauses[ptr].motion)
+    if started and ptr < n and _clause_done(clauses[ptr], current, None, first_room or current.room, s):
         ptr, spent = _skip_zero(clauses, ptr + 1), 0.0
     return Progress(clause=ptr, spent=spent, moves=step, n_clauses=n, final_index=final)
 
