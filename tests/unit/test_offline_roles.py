@@ -325,6 +325,22 @@ def test_decider_prefers_going_on_from_here_over_backtracking():
     assert (d.action, d.waypoint) == ("move", "W7")
 
 
+def test_a_route_jumps_back_only_when_it_has_lost_its_way():
+    text = "Walk down the hallway and walk into the kitchen. Stop by the sink."
+    far = _dc("W2", None, sem=0.7, adjacent=False, distance=6.0)  # 0.7 − backtrack − 0.02 · 6
+
+    def here(value):  # discovered at this waypoint: ranked by its own value
+        return DecisionCandidate(
+            waypoint="vp-W7", label="W7", heading=0.0, distance=2.0, semantic_value=value, path=("W9", "W7")
+        )
+
+    assert _decide(text, [far, here(0.4)], step=1).waypoint == "W7"  # 0.4 against 0.7 − 0.5 − 0.12
+    assert _decide(text, [far, here(0.2)], step=1).waypoint == "W2"  # lost (< 0.3): 0.2 against 0.7 − 0.1 − 0.12
+    # an object search always pays the smaller price
+    search = "Go to the kitchen and clean the sink."
+    assert _decide(search, [far, here(0.4)], step=1).waypoint == "W2"
+
+
 def test_navgpt_style_decider_ranks_bare_neighbours_itself():
     cands = [_dc("W1", -90.0), _dc("W2", 0.0), _dc("W3", 90.0)]
     d = _decide("Walk forward. Turn right and walk to the door.", cands, step=1, key="navgpt_decider")

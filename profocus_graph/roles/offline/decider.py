@@ -224,10 +224,12 @@ def _rank_value(c: DecisionCandidate, inp: DecideInput, sit: Situation, style: s
 def rank_candidates(inp: DecideInput, sit: Situation, style: str = "profocus") -> list[tuple[float, DecisionCandidate]]:
     """Every candidate with its ranking value, best first (see module doc; ties by label)."""
     s = sit.settings
-    near = [_rank_value(c, inp, sit, style, 0.0) for c in inp.candidates if c.adjacent]
-    lost = max(near, default=-math.inf) < s.lost_below
+    near = {i: _rank_value(c, inp, sit, style, 0.0) for i, c in enumerate(inp.candidates) if c.adjacent}
+    lost = max(near.values(), default=-math.inf) < s.lost_below
     back = s.search_backtrack if sit.search or lost else s.backtrack
-    ranked = [(_rank_value(c, inp, sit, style, back), c) for c in inp.candidates]
+    ranked = [
+        (near[i] if i in near else _rank_value(c, inp, sit, style, back), c) for i, c in enumerate(inp.candidates)
+    ]
     return sorted(ranked, key=lambda vc: (-vc[0], vc[1].label))
 
 
