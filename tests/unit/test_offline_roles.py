@@ -314,6 +314,15 @@ def test_decider_never_stops_at_step_zero_but_stops_on_an_empty_instruction():
     assert _decide("", [_dc("W1", 0.0, 0.5, 0.5)], step=0).action == "stop"
 
 
+def test_a_last_clause_without_a_landmark_stops_only_after_most_of_the_route():
+    # "turn right and stop there" names nothing to stop at; expected moves 4, so it waits for 0.8 · 4
+    text = "Walk forward past the door. Turn right and stop there."
+    cands = [_dc("W5", 0.0, 0.6, 0.6)]
+    late, early = _decide(text, cands, step=4), _decide(text, cands, step=1)
+    assert late.action == "stop" and "names no landmark" in late.reason
+    assert early.action == "move"
+
+
 def test_decider_stops_when_the_route_has_run_long():
     d = _decide("Walk forward to the sofa.", [_dc("W9", 0.0, 0.9, 0.9)], step=6)
     assert d.action == "stop" and "expected" in d.reason

@@ -170,9 +170,9 @@ def _route_stop(inp: DecideInput, sit: Situation, best: float) -> Decision | Non
         more = _stairs_left(sit, inp.candidates) if inp.step < expected + s.overrun else None
         if more is not None:
             return Decision(action="move", waypoint=more.label, reason=f"the stairs go on {_stairs_goal(sit.parsed)}")
-        if target is None:
+        if target is None and inp.step >= s.min_fraction * expected:
             return Decision(action="stop", reason="the last clause is reached and it names no landmark")
-        reached = target_reached(target, ev, s)
+        reached = target_reached(target, ev, s) if target is not None else 0.0
         room = target_room(parsed)
         if room is not None and not in_room(room, ev):
             reached = 0.0  # the right object in the wrong room
