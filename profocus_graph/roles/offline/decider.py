@@ -224,7 +224,12 @@ def _rank_value(c: DecisionCandidate, inp: DecideInput, sit: Situation, style: s
 def rank_candidates(inp: DecideInput, sit: Situation, style: str = "profocus") -> list[tuple[float, DecisionCandidate]]:
     """Every candidate with its ranking value, best first (see module doc; ties by label)."""
     s = sit.settings
-    near = {i: _rank_value(c, inp, sit, style, 0.0) for i, c in enumerate(inp.candidates) if c.adjacent}
+    # a neighbour in view is valued here and never pays the jump price: value it once
+    near = {
+        i: _rank_value(c, inp, sit, style, 0.0)
+        for i, c in enumerate(inp.candidates)
+        if c.adjacent and c.heading is not None
+    }
     lost = max(near.values(), default=-math.inf) < s.lost_below
     back = s.search_backtrack if sit.search or lost else s.backtrack
     ranked = [
