@@ -126,6 +126,15 @@ class DevServer:
                         out.append({"level": "error", "event": f"unparseable log line: {line[:200]}"})
         return out
 
+    def failed_runs(self) -> set[str]:
+        """Run ids the server logged an error for — its timing opinions (:data:`TIMING`) aside, which
+        it also logs at error level (a graph factory over 250 ms on a loaded machine)."""
+        return {
+            e.get("run_id")
+            for e in self.entries()
+            if e.get("level") == "error" and not str(e.get("event", "")).startswith(TIMING)
+        }
+
     def problems(self, expected_failures: set[str]) -> list[str]:
         """Log entries at error level, with a traceback, or warnings not known to be benign — except the
         run failures a test caused on purpose (by run id) and a stopped run's retry (a CancelledError)."""

@@ -358,7 +358,6 @@ def test_a_thread_resumes_where_it_stopped_after_the_server_is_stopped_mid_episo
 def test_the_server_log_has_no_errors(server):
     server.stop()
     assert server.problems(FAILED_ON_PURPOSE) == []
-    failed_runs = {e.get("run_id") for e in server.entries() if e.get("level") == "error"}
-    assert failed_runs <= FAILED_ON_PURPOSE
+    assert server.failed_runs() <= FAILED_ON_PURPOSE
     report("factory times the server flagged as slow (> 100 ms), ms", server.factory_ms())
     report("graph import times the server flagged as slow (> 3 s), s", server.import_seconds())
