@@ -462,6 +462,23 @@ def test_decider_steps_next_to_a_confirmed_target_before_stopping():
 
 
 # --------------------------------------------------------------------------- rooms and stairs
+def test_an_object_within_reach_ends_its_clause_with_the_next_move_a_room_at_once():
+    from profocus_graph.roles.offline.situation import situation
+
+    text = "Walk down the hallway and up the stairs to the sofa. Turn left and walk into the kitchen. Stop by the sink."
+    sofa = (ViewObject(name="sofa", heading=10.0, distance=2.0),)
+    # the sofa 2 m ahead at step 1: still walking to it, so the turn left is not yet in force
+    assert situation(text, sofa, (), (_step(0),), 1).progress.clause == 0
+    # the move from there reached it: the turn clause is in force at step 2
+    assert situation(text, (), (), (_step(0), _step(1, objects=sofa)), 2).progress.clause == 1
+    # the last clause that moves still ends where its object is seen (the stop reads it there)
+    last = "Turn left and walk to the sofa. Stop."
+    assert situation(last, sofa, (), (_step(0, turn=-90.0),), 1).progress.in_final
+    # a room the environment says the agent is in ends the clause at once
+    room = "Walk into the kitchen. Turn left and stop by the sink."
+    assert situation(room, (), (), (_step(0),), 1, room="kitchen").progress.clause == 1
+
+
 def test_entering_a_room_is_confirmed_on_arrival_when_the_environment_names_it():
     from profocus_graph.roles.offline.situation import situation
 
@@ -478,8 +495,10 @@ def test_no_clause_that_moves_is_done_where_the_episode_starts():
     text = "Walk down the stairs. Turn left and stop by the sofa."
     stairs = (ViewObject(name="stairs", heading=0.0, distance=1.0),)
     assert situation(text, stairs, (), (), 0).progress.clause == 0  # at the start: not yet walked down
-    # one move later the clause is done: by the stairs on arrival, or by those seen at the start
-    assert situation(text, stairs, (), (_step(0),), 1).progress.clause == 1
+    # one move later, stairs within reach are ahead: the clause ends with the move that leaves here
+    assert situation(text, stairs, (), (_step(0),), 1).progress.clause == 0
+    assert situation(text, (), (), (_step(0),), 1).progress.clause == 0
+    assert situation(text, (), (), (_step(0), _step(1, objects=stairs)), 2).progress.clause == 1
     assert situation(text, (), (), (_step(0, objects=stairs),), 1).progress.clause > 0
     # a clause that only turns is still read at the start
     assert situation("Turn left. Walk to the sofa.", (), (), (), 0).progress.clause == 0

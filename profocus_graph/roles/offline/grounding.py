@@ -10,7 +10,13 @@ takes ``turn_share`` of a move, so the rest of that move goes to the next clause
 ends a clause early: a turn clause ends with a move that turns its way (within ``turn_match``
 degrees); a clause that goes *to* or *into* a landmark ends when the landmark is reached (an object
 within ``reached`` metres, or the agent in that room — the room it is in *now* counts, so *enter the
-kitchen* is done on entering it); an *exit* clause ends when the agent is out of the room it leaves
+kitchen* is done on entering it); an object seen within reach is *ahead*, not underfoot, so a
+clause ended by one ends with the move that leaves this waypoint — that move still goes to the object
+and the next clause (*… to the sofa, turn left*) starts at the waypoint after it — unless no clause
+that moves follows (the stop reads the same object where it is seen). Measured on R2R train, 1,000
+episodes on each of seeds 3 / 1 / 2: SR 31.0 → 32.0, 31.3 → 31.7, 31.6 → 32.4, SPL 26.5 → 27.4,
+26.8 → 27.3, 26.9 → 27.6 (a room read from captions ending its clause a move later too gave 31.3 on
+seed 3). An *exit* clause ends when the agent is out of the room it leaves
 (its first room) or in the room it goes to (*leave the kitchen for the hallway*). No clause
 that moves is done before the first move: *walk down the stairs* is not done by the stairs in front
 of the start, only once the agent has stepped on (measured on R2R train, 1,000 episodes: SR
@@ -233,23 +239,37 @@ def _qualified(lm: Landmark, obj: ViewObject, ev: Evidence, s: OfflineSettings) 
     return False
 
 
-def _clause_done(
+def _clause_end(
     clause: Clause, ev: Evidence, turn: float | None, entered_room: str | None, s: OfflineSettings
-) -> bool:
+) -> str | None:
+    """What ends ``clause`` here: ``turn``, ``exit``, ``room`` (in the room it goes to), ``object``
+    (an object it goes to within reach), or None."""
     if clause.direction and not clause.motion and turn is not None:
         want = DIRECTION_HEADINGS[clause.direction]
         if abs(wrap_deg(turn - want)) <= s.turn_match:
-            return True
+            return "turn"
     left = clause.left_room
     if left is not None and entered_room is not None:
         goes_to = [lm for lm in clause.landmarks if lm.room and lm is not left]
         if not _in_room(left, ev) or any(_in_room(lm, ev) for lm in goes_to):
-            return True
+            return "exit"
     if clause.relation in ("enter", "at", "towards") and clause.motion:
         for lm in clause.targets:
             if target_reached(lm, ev, s) >= s.match_plausible:
-                return True
-    return False
+                return "room" if lm.room else "object"
+    return None
+
+
+def _clause_done(
+    clause: Clause, ev: Evidence, turn: float | None, entered_room: str | None, s: OfflineSettings
+) -> bool:
+    return _clause_end(clause, ev, turn, entered_room, s) is not None
+
+
+def _arrives(why: str | None, ptr: int, final: int) -> bool:
+    """The clause at ``ptr`` ends with the move that leaves here rather than here: it was ended by an
+    object it goes to, seen within reach, and a clause that moves comes after it (see module doc)."""
+    return why == "object" and ptr < final
 
 
 @dataclass(frozen=True, slots=True)
@@ -314,7 +334,13 @@ def track_progress(
     for i, summary in enumerate(past):
         ev = evidence_of(summary.objects, (), summary.room, s)
         first_room = first_room or ev.room
-        if ptr < n and (i or not clauses[ptr].motion) and _clause_done(clauses[ptr], ev, None, first_room, s):
+        why = _clause_end(clauses[ptr], ev, None, first_room, s) if ptr < n and (i or not clauses[ptr].motion) else None
+        if _arrives(why, ptr, final):
+            ptr, spent = _skip_zero(clauses, ptr + 1), 0.0  # the move from here arrives at it
+            if ptr >= n:
+                break
+            continue
+        if why is not None:
             ptr, spent = _skip_zero(clauses, ptr + 1), 0.0
         remaining = 1.0  # the move leaving this waypoint
         if ptr < n and _clause_done(clauses[ptr], ev, summary.turn, first_room, s):
@@ -324,7 +350,8 @@ def track_progress(
         if ptr >= n:
             break
     started = bool(past) or not (ptr < n and clauses[ptr].motion)
-    if started and ptr < n and _clause_done(clauses[ptr], current, None, first_room or current.room, s):
+    why = _clause_end(clauses[ptr], current, None, first_room or current.room, s) if started and ptr < n else None
+    if why is not None and not _arrives(why, ptr, final):
         ptr, spent = _skip_zero(clauses, ptr + 1), 0.0
     return Progress(clause=ptr, spent=spent, moves=step, n_clauses=n, final_index=final)
 
