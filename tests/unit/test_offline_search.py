@@ -105,7 +105,7 @@ def _values(objects, headings=(-90.0, 0.0, 90.0), step=1):
 def test_search_values_go_towards_the_goal_room_and_the_target():
     s = DEFAULT
     plain = _values(())
-    assert plain["W1"] > plain["W0"] == plain["W2"]  # nothing to go by: ahead, after step 0
+    assert plain["W1"] == plain["W0"] == plain["W2"] == 0.5  # nothing to go by: no heading preferred
     room = _values((ViewObject(name="bathroom", heading=-90.0),))
     assert room["W0"] - plain["W0"] == pytest.approx(s.w_search_room)  # the room named right that way
     toilet = _values((ViewObject(name="toilet", heading=90.0, distance=3.0),))
@@ -145,3 +145,25 @@ def test_text_perceiver_answers_object_queries_from_the_annotations_only():
     none = inp.model_copy(update={"annotations": (), "query": "Is the sink at right 30° the sink?"})
     # the caption mentions a sink, but nothing is annotated there: no object is reported
     assert ROLES["perceiver"].invoke(none).objects == ()
+
+
+def test_a_search_prefers_no_heading_after_step_0_unless_told_to_keep_it():
+    headings = (0.0, 90.0, 180.0)
+    for step in (0, 1, 5):
+        v = _values((), headings=headings, step=step)
+        assert v["W0"] == v["W1"] == v["W2"] == 0.5
+    keep = offline_roles(DEFAULT.with_(search_keep_heading=True))
+    inp = ValueInput(
+        instruction=TASK,
+        trajectory_caption="",
+        semantic_map=(),
+        answers=(),
+        new_waypoints=tuple(
+            CandidateInfo(waypoint=f"n{i}", label=f"W{i}", heading=h, distance=2.0) for i, h in enumerate(headings)
+        ),
+        objects=(),
+        trajectory=_traj(1),
+        step=1,
+    )
+    v = {x.waypoint: x.value for x in keep["value"].invoke(inp).values}
+    assert v["W0"] > v["W1"] > v["W2"]  # ahead, then aside, then behind (−w_back)

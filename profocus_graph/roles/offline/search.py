@@ -20,7 +20,11 @@ at the map's candidates and answers from what is really there), else — agents 
 * another object the instruction names that way (``w_search_reference``);
 * not yet in the goal's room: a door that way (``w_search_leave``); in it: ``−w_search_stay`` for a
   direction with none of its cues (leaving it);
-* after step 0, ``w_search_ahead · (fit − 0.5)`` for going on ahead and ``−w_back`` behind;
+* no heading is preferred for its own sake: a search has no route to keep to, and on REVERIE v2
+  train (seed 3, 600 episodes, after step 0) an unvisited neighbour ahead (within 30°) led nearer a
+  goal viewpoint 37 % of the time, one behind (over 120°) 50–53 %, every neighbour 41 % — going on
+  ahead walks the agent away from goals it has passed. (``search_keep_heading`` restores
+  ``w_search_ahead · (fit − 0.5)`` for going on ahead and ``−w_back`` behind, after step 0);
 * *upstairs* / *downstairs*: ``±w_stairs`` for a waypoint climbing the right / wrong way; without
   such a cue ``−w_stairs/2`` for a steep waypoint (on REVERIE v2 train, 95 % of the goals named on
   no other floor are on the start's floor).
@@ -146,7 +150,7 @@ def search_value(sit: Situation, *, heading: float, elevation: float, step: int)
     for dv, why in (_room_terms(sit, near), _object_terms(sit, near)):
         v += dv
         reasons += why
-    if step > 0:
+    if step > 0 and s.search_keep_heading:
         v += s.w_search_ahead * (direction_fit(heading, "straight", s) - 0.5)
         if abs(heading) > s.behind:
             v -= s.w_back

@@ -157,7 +157,7 @@ class OfflineSettings:
     w_search_reference: float = 0.1
     """Towards another object the instruction names."""
     w_search_ahead: float = 0.15
-    """Towards going on ahead rather than turning (after step 0)."""
+    """Towards going on ahead rather than turning (after step 0), with :attr:`search_keep_heading` only."""
     w_search_leave: float = 0.1
     """Towards a door while not in the goal's room (and the room is named)."""
     w_search_stay: float = 0.15
@@ -169,6 +169,8 @@ class OfflineSettings:
     search_backtrack: float = 0.1
     """:attr:`backtrack` in an object search, where going back to a branch not yet looked into is
     part of searching (a route that jumps back has lost its way: it pays the larger :attr:`backtrack`)."""
+    search_keep_heading: bool = False
+    """A search prefers going on ahead after step 0 (``w_search_ahead``, ``−w_back`` behind); off (default): no heading is preferred."""
 
     # --- the decision (decider)
     margin: float = 0.05
