@@ -54,9 +54,7 @@ def decide_inputs(draw) -> DecideInput:
         for _ in range(draw(st.integers(0, 6)))
     )
     step = draw(st.integers(0, 16))
-    history = tuple(
-        StepSummary(step=k, waypoint=f"past{k}", label=f"P{k}", objects=()) for k in range(min(step, 4))
-    )
+    history = tuple(StepSummary(step=k, waypoint=f"past{k}", label=f"P{k}", objects=()) for k in range(min(step, 4)))
     return DecideInput(
         instruction=draw(st.sampled_from(INSTRUCTIONS)),
         trajectory_caption="",
