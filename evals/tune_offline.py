@@ -59,7 +59,7 @@ SWEEPS: dict[str, list[tuple[str, Sequence[Any]]]] = {
         ("search_target", (0.5, 0.8, 0.9)),
         ("w_search_room", (0.15, 0.25, 0.35)),
         ("w_search_target", (0.2, 0.3, 0.4)),
-        ("w_search_ahead", (0.05, 0.15, 0.25)),
+        ("w_search_ahead", (0.05, 0.15, 0.25)),  # acts only with search_keep_heading=True (off by default)
         ("w_search_stay", (0.0, 0.15, 0.3)),
         ("w_search_leave", (0.0, 0.1, 0.2)),
         ("search_backtrack", (0.1, 0.5)),
