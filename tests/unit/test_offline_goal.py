@@ -57,6 +57,33 @@ def test_task_verb_target_room_and_whole(text, expected):
     assert _goal(text) == expected
 
 
+@pytest.mark.parametrize(
+    ("text", "expected"),
+    [
+        # a position superlative is not part of the name
+        ("Bring me the rightmost cushion on the sofa", ("bring", "cushion", "cushion", None, None)),
+        ("Bring me the right-most furthest towel in the room", ("bring", "towel", "towel", None, None)),
+        # atop / towards / wait end the phrase
+        ("Pick up the round picture atop the dresser", ("pick", "picture", "picture", None, None)),
+        ("Fold the towel towards the bottom rack", ("fold", "towel", "towel", None, None)),
+        ("Flush the toilet wait 2 minutes and flush again", ("flush", "toilet", "toilet", None, None)),
+        # the water or the tap of a sink: the sink is the whole to look for
+        ("Turn on the water in the sink", ("turn", "water", "water", None, "sink")),
+        ("Turn on the faucet of the sink", ("turn", "faucet", "faucet", None, "sink")),
+        # press, scour, rehang act on their object; cut only with on / off
+        ("Press the switch by the door", ("press", "switch", "switch", None, None)),
+        ("Cut on the lamp in the bedroom", ("cut", "lamp", "lamp", "bedroom", None)),
+        ("Cut through the kitchen and dust the lamp", ("dust", "lamp", "lamp", "kitchen", None)),
+        # an adverb or *forward* ends the phrase; a roll of paper is looked for as the paper
+        ("Wipe the coffee table completely", ("wipe", "coffee table", "table", None, None)),
+        ("Move the tv stand forward", ("move", "tv stand", "stand", None, None)),
+        ("Replace the roll of paper towel", ("replace", "roll", "roll", None, "towel")),
+    ],
+)
+def test_target_phrase_boundaries_parts_and_verbs(text, expected):
+    assert _goal(text) == expected
+
+
 def test_attributes_and_modifiers_of_the_target():
     t = parse_goal("Go to the office and pull out the black leather office chair").target
     assert (t.colour, t.material, t.modifiers, t.head) == ("black", "leather", ("office",), "chair")
@@ -71,6 +98,9 @@ def test_route_phrases_are_not_targets():
     assert parse_goal("Walk down the hall and make a sharp left.").target is None
     assert parse_goal("Make your way to the kitchen.").target is None
     assert parse_goal("Go to the bathroom and make sure the light is on").task is None
+    # a size word may start a target phrase (*the furthest towel*), a turn's *left* / *right* not
+    assert parse_goal("Take a right past the guitar and go to the bathroom.").task is None
+    assert parse_goal("Take the furthest towel").target.head == "towel"
 
 
 def test_going_upstairs_or_downstairs():
@@ -103,6 +133,17 @@ def test_singular_forms():
         (Phrase(text="toiletries", head="toiletry"), "toiletry", 1.0),
         (Phrase(text="cabinet", head="cabinet"), "bath#cabinet", 1.0),
         (Phrase(text="towel", head="towel"), "mirror", 0.0),
+        (Phrase(text="ceiling", head="ceiling"), "celling", 1.0),  # one slip in seven letters
+        (Phrase(text="barricade", head="barricade"), "baracade", 1.0),  # two in nine
+        (Phrase(text="chair", head="chair"), "chain", 0.0),  # five letters: no slip allowed
+        (Phrase(text="basket", head="basket"), "blanket", 0.0),  # two slips in six letters
+        (Phrase(text="fire alarm", head="alarm", modifiers=("fire",)), "firealarm", 1.0),  # one compound
+        (Phrase(text="light-switch", head="light-switch"), "light switch", 1.0),
+        (Phrase(text="lightswitch", head="lightswitch"), "light switch", 1.0),
+        (Phrase(text="cushion", head="cushion"), "pillow", 0.5),  # related categories
+        (Phrase(text="bottle", head="bottle"), "bottle of soap", 1.0),  # a bottle of soap is a bottle
+        (Phrase(text="soap", head="soap"), "bottle of soap", 0.0),
+        (Phrase(text="sink", head="sink"), "washbasin", 0.9),  # one canonical category
     ],
 )
 def test_name_match(phrase, name, value):

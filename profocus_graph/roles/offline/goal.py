@@ -5,13 +5,15 @@ the bathroom on level 2 and clean the sink*, *Bring me the picture that is layin
 dresser from the bedroom*. :func:`parse_goal` reads, without any dataset vocabulary:
 
 * ``target`` — the noun phrase the task verb acts on (:data:`TASK_VERBS`: *clean*, *bring me*,
-  *turn off*, *water* …): determiners and size words dropped, colour and material words kept as
-  attributes, and the phrase cut at the first preposition or relative word (*the towel closest to
-  the sink* → ``towel``). Its ``head`` is the phrase's last word (singular), ``modifiers`` the words
-  before it (*toilet paper* → head ``paper``, modifier ``toilet``). A possessive (*the sink's
-  stopper*) or a part word (:data:`PART_WORDS`: *the castors on the chair*, *the top row of shoes*)
-  makes the object it belongs to the ``whole`` — the object to look for when the part itself is not
-  annotated;
+  *turn off*, *water* …): determiners, size and position words (*the rightmost*, *right-most*,
+  *furthest*) dropped, colour and material words kept as attributes, and the phrase cut at the first
+  preposition, relative word, adverb or verb (*the towel closest to the sink*, *the picture atop the
+  dresser*, *the table completely*, *the toilet wait …* → ``towel``, ``picture``, ``table``,
+  ``toilet``). Its ``head`` is the phrase's last word (singular), ``modifiers`` the words before it
+  (*toilet paper* → head ``paper``, modifier ``toilet``). A possessive (*the sink's stopper*) or a
+  part word (:data:`PART_WORDS`: *the castors on the chair*, *the top row of shoes*, *the water in
+  the sink*) makes the object it belongs to the ``whole`` — the object to look for when the part
+  itself is not annotated;
 * ``references`` — the other objects the instruction names (*on the dresser*, *next to the toilet*):
   seeing them beside a candidate target makes it more likely the one meant;
 * ``room`` — the canonical room the target is in (the last room the instruction names before or
@@ -22,7 +24,14 @@ An instruction with no task verb (*Go to the lounge with the blue chair*) has no
 its last object noun of the hand-written vocabulary gives one (``fallback=True``).
 
 :func:`name_match` says how well an annotation name (``office chair``, ``bath cabinet``,
-``toilet paper``) is the target, in [0, 1] — see its docstring.
+``toilet paper``, ``bottle of soap``) is the target, in [0, 1] — see its docstring.
+
+Measured on REVERIE v2 train (stable 1,000-episode samples, seeds 3 / 1 / 2), the annotated name of
+the episode's target object matched the phrase read here (at least 0.5, the target or its whole) in
+782 / 779 / 780 episodes before the position words, cuts, part words, verbs, spelling slips,
+compounds and *of* names above, 805 / 812 / 809 after (the misses were read on seed 1; seeds 2 and 3
+moved as much); the search's SR went 24.4 → 24.6, 23.5 → 24.0, 24.0 → 25.2 (23 episodes won, 4 lost),
+R2R train: 5 of 3,000 routes change (1 won, 2 lost).
 """
 
 from __future__ import annotations
@@ -61,9 +70,9 @@ TASK_VERBS: frozenset[str] = frozenset(
     restock dispose discard pour squeeze hug smell read count photograph reposition retrieve
     deliver return swap steady dim brighten repair unload load unpack pack unstack prop tilt
     lean flatten smooth spin cover uncover borrow slide replenish drain change gaze wipe level
-    remake""".split()
+    remake press scour rehang flick cut""".split()
 )
-"""Verbs that act on the target object (hand-written; *turn* and *switch* count with on/off)."""
+"""Verbs that act on the target object (hand-written; *turn*, *switch* and *cut* count with on/off)."""
 
 _PARTICLES = frozenset("up down on off out away back over in me us them it".split())
 _DETERMINERS = frozenset(
@@ -81,18 +90,24 @@ _BOUNDARIES = frozenset(
     hanging lying laying placed situated standing resting and then so is are was were as along
     against inside outside across around opposite facing just directly right left up down off
     you it there here that's thats what if whether higher lower immediate immediately directly
-    closer""".split()
+    closer atop beneath upon within towards toward wait forward forwards backward backwards""".split()
 )
 PART_WORDS: frozenset[str] = frozenset(
     """row set pair pile stack top bottom side front back corner edge middle end piece handle
     knob castor leg seat surface lid stopper glass screen door drawer shelf arm base face content
-    item dust bulb button""".split()
+    item dust bulb button faucet tap water roll""".split()
 )
 """Nouns that name a part of another object (*the castors on the chair*): the whole is looked for too."""
 _VERB_CUES = frozenset("and then please to kindly also now can could you i want need would like go".split())
 _NON_OBJECTS = frozenset(
     "way path room floor level area spot place thing things stuff left right turn sharp step few branch look seat".split()
 )
+_LEADING = _BOUNDARIES & _SIZE_WORDS
+"""Words that end a phrase after its noun (*the towel closest to …*) but may also start one (*the
+furthest towel*, *the lower picture*, *the left sink*) — but *left* / *right* without *the* is a
+turn (*take a right past …*, *make another right*)."""
+_POSITION = re.compile(r"(?:right|left|middle|top|bottom|upper|lower|inner|outer|front|back|far|near)?-?most")
+"""Position superlatives (*the rightmost cushion*, *the right-most towel*, *bottom most*): like size words, not part of the name."""
 _VERTICAL_UP = re.compile(r"\b(upstairs|go(ing)? up|climb|ascend|walk up|head up|up the stairs|up one level)\b")
 _VERTICAL_DOWN = re.compile(r"\b(downstairs|go(ing)? down the stairs|descend|walk down the stairs|down one level)\b")
 
@@ -188,7 +203,10 @@ def _phrase(words: list[str], start: int) -> tuple[Phrase | None, int]:
         if w == "of" and not kept and i > start and words[i - 1] in _DETERMINERS:
             i += 1
             continue  # all of the shoes
-        if (w in _BOUNDARIES and (kept or w not in _PARTICLES)) or (kept and w in _PARTICLES):
+        turn = w in ("left", "right") and words[i - 1] != "the"  # the left sink; take a (sharp) right
+        if (w in _BOUNDARIES and (kept or turn or (w not in _PARTICLES and w not in _LEADING))) or (
+            kept and w in _PARTICLES
+        ):
             break
         if w in ("light", "dark") and nxt in COLOURS:
             pass  # light blue
@@ -196,11 +214,11 @@ def _phrase(words: list[str], start: int) -> tuple[Phrase | None, int]:
             colour = colour or COLOURS[w]
         elif w in MATERIALS:
             material = material or MATERIALS[w]
-        elif w in _DETERMINERS or w in _SIZE_WORDS or (w in _PARTICLES and not kept):
+        elif w in _DETERMINERS or w in _SIZE_WORDS or _POSITION.fullmatch(w) or (w in _PARTICLES and not kept):
             pass
-        elif w.endswith("ed") and len(w) > 4 and _head_category(w) is None:
+        elif ((w.endswith("ed") and len(w) > 4) or (w.endswith("ly") and len(w) > 6)) and _head_category(w) is None:
             if kept:
-                break  # the hat mounted on …
+                break  # the hat mounted on …, the table completely
         elif re.fullmatch(r"[a-z][a-z'\-]*", w):
             kept.append(w)
         else:
@@ -225,7 +243,7 @@ def _task_target(words: list[str]) -> tuple[str | None, Phrase | None, int]:
         if w not in TASK_VERBS or not _verb_position(words, k):
             continue
         nxt = words[k + 1] if k + 1 < len(words) else ""
-        if w in ("turn", "switch") and nxt not in ("on", "off"):
+        if w in ("turn", "switch", "cut") and nxt not in ("on", "off"):
             continue
         if (w in ("make", "find") and nxt in ("your", "my", "our", "sure", "certain", "way")) or nxt == "sure":
             continue
@@ -303,14 +321,51 @@ def parse_goal(text: str) -> Goal:
     )
 
 
+def _joined(words) -> str:
+    """A compound written as one word: ``("light", "switch")`` and ``light-switch`` both give ``lightswitch``."""
+    return "".join(words).replace("-", "")
+
+
+def _slips(a: str, b: str) -> int:
+    """Typing slips between two words (insert, delete, substitute, swap two neighbours), capped at 3."""
+    if abs(len(a) - len(b)) > 2:
+        return 3
+    prev2, prev = None, list(range(len(b) + 1))
+    for i, ca in enumerate(a, 1):
+        cur = [i] + [0] * len(b)
+        for j, cb in enumerate(b, 1):
+            cur[j] = min(prev[j] + 1, cur[j - 1] + 1, prev[j - 1] + (ca != cb))
+            if prev2 is not None and i > 1 and j > 1 and ca == b[j - 2] and a[i - 2] == cb:
+                cur[j] = min(cur[j], prev2[j - 2] + 1)
+        prev2, prev = prev, cur
+    return min(prev[-1], 3)
+
+
+def _same_word(a: str, b: str) -> bool:
+    """The same word, allowing one slip in a word of six letters or more and two in one of eight or more."""
+    if a == b:
+        return True
+    n = min(len(a), len(b))
+    if n < 6 or not (a.isalpha() and b.isalpha()):
+        return False
+    return _slips(a, b) <= (2 if n >= 8 else 1)
+
+
 def _stems(name: str) -> list[str]:
-    return [singular(w) for w in tokens(name)]
+    """The singular words of an annotation name, up to an *of* (``bottle of soap`` is a bottle)."""
+    words = tokens(name)
+    if "of" in words[1:]:
+        words = words[: words.index("of", 1)]
+    return [singular(w) for w in words]
 
 
 def name_match(phrase: Phrase, name: str, settings: OfflineSettings = DEFAULT) -> float:
     """How well an annotated object called ``name`` is the object ``phrase`` names, in [0, 1].
 
-    Same head word (singular forms): 1.0, or ``match_modifier_miss`` when the phrase's own modifiers
+    Same head word (singular forms; a word of six letters or more may differ by one typing slip, of
+    eight or more by two — *celling* / ``ceiling``, *baracade* / ``barricade`` — and a compound
+    matches however it is spaced — *lightswitch*, *light-switch* / ``light switch``): 1.0, or
+    ``match_modifier_miss`` when the phrase's own modifiers
     all miss the name (*dining chair* against ``office chair``); same canonical category in the
     vocabulary (*couch* / ``sofa``, *photo* / ``picture``): ``match_same_category``; a related
     category (:data:`~.vocabulary.RELATED`): ``match_related``; the phrase's head is only a modifier
@@ -320,7 +375,7 @@ def name_match(phrase: Phrase, name: str, settings: OfflineSettings = DEFAULT) -
     stems = _stems(name)
     if not stems:
         return 0.0
-    if stems[-1] == phrase.head:
+    if _same_word(stems[-1], phrase.head) or _joined(stems) == _joined((*phrase.modifiers, phrase.head)):
         if phrase.modifiers and not set(phrase.modifiers) & set(stems[:-1]) and len(stems) > 1:
             return s.match_modifier_miss
         return 1.0

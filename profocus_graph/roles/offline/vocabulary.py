@@ -197,6 +197,9 @@ OBJECTS: dict[str, str] = {
     "elevators": "elevator",
     "lift": "elevator",
     "washing machine": "washer",
+    "washbasin": "sink",
+    "wash basin": "sink",
+    "basin": "sink",
 }
 
 ROOMS: dict[str, str] = {
@@ -395,6 +398,8 @@ RELATED: dict[str, tuple[str, ...]] = {
     "porch": ("patio", "deck"),
     "deck": ("patio", "balcony", "porch"),
     "landing": ("stairs", "hallway"),
+    "pillow": ("cushion",),
+    "cushion": ("pillow",),
 }
 
 ROOM_OBJECTS: dict[str, tuple[str, ...]] = {
