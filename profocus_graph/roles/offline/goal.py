@@ -203,7 +203,7 @@ def _phrase(words: list[str], start: int) -> tuple[Phrase | None, int]:
         if w == "of" and not kept and i > start and words[i - 1] in _DETERMINERS:
             i += 1
             continue  # all of the shoes
-        turn = w in ("left", "right") and words[i - 1] != "the"  # the left sink; take a (sharp) right
+        turn = w in ("left", "right") and (i == 0 or words[i - 1] != "the")  # the left sink; take a right
         if (w in _BOUNDARIES and (kept or turn or (w not in _PARTICLES and w not in _LEADING))) or (
             kept and w in _PARTICLES
         ):
@@ -365,8 +365,9 @@ def name_match(phrase: Phrase, name: str, settings: OfflineSettings = DEFAULT) -
     Same head word (singular forms; a word of six letters or more may differ by one typing slip, of
     eight or more by two — *celling* / ``ceiling``, *baracade* / ``barricade`` — and a compound
     matches however it is spaced — *lightswitch*, *light-switch* / ``light switch``): 1.0, or
-    ``match_modifier_miss`` when the phrase's own modifiers
-    all miss the name (*dining chair* against ``office chair``); same canonical category in the
+    ``match_modifier_miss`` when the phrase's own modifiers all miss the name (*dining chair*
+    against ``office chair``); an annotation name is read up to an *of* (``bottle of soap`` is a
+    bottle); same canonical category in the
     vocabulary (*couch* / ``sofa``, *photo* / ``picture``): ``match_same_category``; a related
     category (:data:`~.vocabulary.RELATED`): ``match_related``; the phrase's head is only a modifier
     of the name (*toilet* against ``toilet paper``): 0.
