@@ -86,7 +86,7 @@ def test_search_stops_at_its_budget():
     assert d.action == "stop" and "not found" in d.reason
 
 
-def _values(objects, headings=(-90.0, 0.0, 90.0), step=1):
+def _values(objects, headings=(-90.0, 0.0, 90.0), step=1, roles=ROLES):
     inp = ValueInput(
         instruction=TASK,
         trajectory_caption="",
@@ -99,7 +99,7 @@ def _values(objects, headings=(-90.0, 0.0, 90.0), step=1):
         trajectory=_traj(step),
         step=step,
     )
-    return {v.waypoint: v.value for v in ROLES["value"].invoke(inp).values}
+    return {v.waypoint: v.value for v in roles["value"].invoke(inp).values}
 
 
 def test_search_values_go_towards_the_goal_room_and_the_target():
@@ -153,17 +153,5 @@ def test_a_search_prefers_no_heading_after_step_0_unless_told_to_keep_it():
         v = _values((), headings=headings, step=step)
         assert v["W0"] == v["W1"] == v["W2"] == 0.5
     keep = offline_roles(DEFAULT.with_(search_keep_heading=True))
-    inp = ValueInput(
-        instruction=TASK,
-        trajectory_caption="",
-        semantic_map=(),
-        answers=(),
-        new_waypoints=tuple(
-            CandidateInfo(waypoint=f"n{i}", label=f"W{i}", heading=h, distance=2.0) for i, h in enumerate(headings)
-        ),
-        objects=(),
-        trajectory=_traj(1),
-        step=1,
-    )
-    v = {x.waypoint: x.value for x in keep["value"].invoke(inp).values}
+    v = _values((), headings=headings, step=1, roles=keep)
     assert v["W0"] > v["W1"] > v["W2"]  # ahead, then aside, then behind (−w_back)
