@@ -344,7 +344,23 @@ def test_a_route_jumps_back_only_when_it_has_lost_its_way():
         )
 
     assert _decide(text, [far, here(0.4)], step=1).waypoint == "W7"  # 0.4 against 0.7 − 0.5 − 0.12
-    assert _decide(text, [far, here(0.2)], step=1).waypoint == "W2"  # lost (< 0.3): 0.2 against 0.7 − 0.1 − 0.12
+    # a poorly valued new neighbour is still followed: the route is not lost while one is in view
+    assert _decide(text, [far, here(0.2)], step=1).waypoint == "W7"  # 0.2 against 0.08
+    # lost: every neighbour in view has been stood on, so the jump pays the search's price
+    stood = DecisionCandidate(waypoint="vp0", label="W0", heading=180.0, distance=2.0, semantic_value=0.4)
+    assert _decide(text, [far, stood], step=1).waypoint == "W2"  # 0.7 − 0.1 − 0.12 against a stood-on value − revisit
+    assert _decide(text, [far, stood], step=1, key="navgpt_decider").waypoint == "W2"
+    # the rule before, by value: lost when the best neighbour is worth under lost_below
+    old = offline_roles(lost_below=0.3)["decider"]
+    inp = DecideInput(
+        instruction=text,
+        trajectory_caption="",
+        current_context="",
+        candidates=(far, here(0.2)),
+        step=1,
+        trajectory=(_step(0),),
+    )
+    assert old.invoke(inp).waypoint == "W2"  # lost (< 0.3): 0.2 against 0.7 − 0.1 − 0.12
     # an object search always pays the smaller price
     search = "Go to the kitchen and clean the sink."
     assert _decide(search, [far, here(0.4)], step=1).waypoint == "W2"

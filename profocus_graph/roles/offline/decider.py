@@ -44,7 +44,8 @@ For a route:
   ``backtrack``, an object search the smaller ``search_backtrack``: jumping back abandons a route
   (measured on R2R train: 661 jumps in 6,285 moves at 0.1, SR 17.5 % in the episodes that jumped),
   while a search goes back to the branches it has not looked into — and so does a route that has
-  lost its way, where no adjacent candidate is worth ``lost_below``.
+  lost its way: one with no neighbour in view that it has not stood on (``lost_below`` None, the
+  default; a number makes a route lost when its best neighbour is worth less than that).
 * A candidate the agent has already stood on loses ``revisit``.
 
 The BD-MCTS score thus orders what the tree offers, but the decision re-reads the neighbours in
@@ -230,7 +231,11 @@ def rank_candidates(inp: DecideInput, sit: Situation, style: str = "profocus") -
         for i, c in enumerate(inp.candidates)
         if c.adjacent and c.heading is not None
     }
-    lost = max(near.values(), default=-math.inf) < s.lost_below
+    if s.lost_below is None:  # lost only with no neighbour in view left to stand on
+        visited = {x.waypoint for x in inp.trajectory if x.step < inp.step}
+        lost = all(inp.candidates[i].waypoint in visited for i in near)
+    else:
+        lost = max(near.values(), default=-math.inf) < s.lost_below
     back = s.search_backtrack if sit.search or lost else s.backtrack
     ranked = [
         (near[i] if i in near else _rank_value(c, inp, sit, style, back), c) for i, c in enumerate(inp.candidates)

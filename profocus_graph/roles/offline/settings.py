@@ -184,9 +184,13 @@ class OfflineSettings:
     backtrack: float = 0.5
     """Penalty on a distant candidate (reached back along known edges) when following a route
     (:attr:`search_backtrack` in an object search)."""
-    lost_below: float = 0.3
-    """A route whose best adjacent candidate is worth less than this has lost its way: its distant
-    candidates pay :attr:`search_backtrack` instead of :attr:`backtrack`."""
+    lost_below: float | None = None
+    """When a route has lost its way, so that its distant candidates pay :attr:`search_backtrack`
+    instead of :attr:`backtrack`. None (the default): only when no neighbour in view is one it has
+    not stood on. A number: when its best neighbour in view is worth less than that. That was the
+    rule before, at 0.3. On R2R train (3 × 1,000 routes) it jumped back from on the reference 73
+    times, and 4 of those 73 routes succeeded; with None, it does so 21 times (evals/README, "After
+    the held-out look: a route is lost only when nothing new is in view")."""
     backtrack_per_metre: float = 0.02
     """Further penalty per metre to a distant candidate."""
     score_weight: float = 0.2
