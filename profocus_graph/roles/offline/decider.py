@@ -200,10 +200,15 @@ def should_stop(inp: DecideInput, sit: Situation, ranked: Sequence[tuple[float, 
     return _route_stop(inp, sit, max(sem, default=0.0))
 
 
+def _stood_on(inp: DecideInput) -> set[str]:
+    """The waypoints the agent stood on before this step."""
+    return {x.waypoint for x in inp.trajectory if x.step < inp.step}
+
+
 def _rank_value(c: DecisionCandidate, inp: DecideInput, sit: Situation, style: str, back: float) -> float:
     s = sit.settings
     past_labels = {x.label for x in inp.trajectory if x.step < inp.step}
-    visited = {x.waypoint for x in inp.trajectory if x.step < inp.step}
+    visited = _stood_on(inp)
     bonus = s.score_weight * c.score if c.score is not None and style == "profocus" else 0.0
     seen_before = len(c.path) >= 2 and c.path[-2] in past_labels
     if c.adjacent and c.semantic_value is not None and len(c.path) >= 2 and not seen_before:
@@ -232,7 +237,7 @@ def rank_candidates(inp: DecideInput, sit: Situation, style: str = "profocus") -
         if c.adjacent and c.heading is not None
     }
     if s.lost_below is None:  # lost only with no neighbour in view left to stand on
-        visited = {x.waypoint for x in inp.trajectory if x.step < inp.step}
+        visited = _stood_on(inp)
         lost = all(inp.candidates[i].waypoint in visited for i in near)
     else:
         lost = max(near.values(), default=-math.inf) < s.lost_below
