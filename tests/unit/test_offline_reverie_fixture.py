@@ -91,7 +91,9 @@ def world(tmp_path):
 
 
 def _run(world, episode):
-    agent = make_agent("profocus", roles=offline_roles(search_min_moves=2))
+    # the toy house's goals are two moves from the start, nearer than the length rule waits for:
+    # these tests are about where the search goes and what it stops for
+    agent = make_agent("profocus", roles=offline_roles(search_min_length=False, search_min_moves=2))
     return asyncio.run(run_episode(world, agent, episode))
 
 

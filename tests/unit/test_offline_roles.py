@@ -431,11 +431,11 @@ def test_decider_wants_the_target_in_the_room_the_instruction_names():
     sink = (ViewObject(name="sink", heading=10.0, distance=1.5),)
     instruction = "Go to the bathroom and clean the sink."
     in_kitchen = _decide(
-        instruction, [_dc("W5", 0.0, 0.5, 0.5)], step=3, objects=sink + _rooms("kitchen", -135, -45, 45)
+        instruction, [_dc("W5", 0.0, 0.5, 0.5)], step=4, objects=sink + _rooms("kitchen", -135, -45, 45)
     )
     assert in_kitchen.action == "move"
     in_bathroom = _decide(
-        instruction, [_dc("W5", 0.0, 0.5, 0.5)], step=3, objects=sink + _rooms("bathroom", -135, -45, 45)
+        instruction, [_dc("W5", 0.0, 0.5, 0.5)], step=4, objects=sink + _rooms("bathroom", -135, -45, 45)
     )
     assert in_bathroom.action == "stop"
 

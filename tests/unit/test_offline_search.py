@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import pytest
 
 from profocus_graph.contracts import (
@@ -17,8 +19,12 @@ from profocus_graph.contracts import (
     ViewObject,
 )
 from profocus_graph.roles.offline import DEFAULT, offline_roles
+from profocus_graph.roles.offline.decider import expected_moves
+from profocus_graph.roles.offline.instructions import parse_instruction
 
 ROLES = offline_roles()
+# the room tiers on their own, without the length rule (tested on its own below)
+TIERS = offline_roles(search_min_length=False)
 TASK = "Go to the bathroom and clean the sink."
 
 
@@ -33,7 +39,7 @@ def _cands() -> tuple[DecisionCandidate, ...]:
     )
 
 
-def _decide(step: int, *, objects=(), answers=(), room=None, candidates=None):
+def _decide(step: int, *, objects=(), answers=(), room=None, candidates=None, roles=TIERS):
     inp = DecideInput(
         instruction=TASK,
         trajectory_caption="",
@@ -45,7 +51,7 @@ def _decide(step: int, *, objects=(), answers=(), room=None, candidates=None):
         answers=tuple(answers),
         room=room,
     )
-    return ROLES["decider"].invoke(inp)
+    return roles["decider"].invoke(inp)
 
 
 SINK = ViewObject(name="sink", heading=30.0, distance=1.8)
@@ -79,6 +85,22 @@ def test_a_sighting_in_the_wrong_room_stops_only_late():
     assert _decide(early, objects=(SINK,), answers=(SEEN,), room="kitchen").action == "move"
     assert _decide(late, objects=(SINK,), answers=(SEEN,), room="kitchen").action == "stop"
     assert _decide(early, objects=(SINK,), answers=(SEEN,), room="bathroom").action == "stop"
+
+
+def test_a_sighting_stops_a_search_only_once_it_has_come_as_far_as_a_route_would():
+    s = DEFAULT
+    assert s.search_min_length
+    wait = s.min_fraction * expected_moves(parse_instruction(TASK).expected_moves, s)
+    first = math.ceil(wait)
+    assert first > max(s.search_early_moves, s.search_min_moves)  # the rule is what waits here
+    for room in ("bathroom", None):
+        assert _decide(first - 1, objects=(SINK,), answers=(SEEN,), room=room, roles=ROLES).action == "move"
+        d = _decide(first, objects=(SINK,), answers=(SEEN,), room=room, roles=ROLES)
+        assert d.action == "stop" and "sink is in sight" in d.reason
+        # without the rule, the room tiers alone stop earlier
+        assert _decide(first - 1, objects=(SINK,), answers=(SEEN,), room=room).action == "stop"
+    # the budget still ends a search that has not found its target
+    assert _decide(int(s.search_budget), roles=ROLES).action == "stop"
 
 
 def test_search_stops_at_its_budget():

@@ -9,7 +9,9 @@ knobs are fields of :class:`~.settings.OfflineSettings`.
 
 1. the target is in sight (:func:`~.search.sightings`) and the agent is in the goal's room, after
    ``search_early_moves`` moves; or not known to be in another room, after ``search_min_moves``;
-   or wherever it is, after ``search_room_confirm``;
+   or wherever it is, after ``search_room_confirm`` — and, in every case, after ``min_fraction`` of
+   the expected moves (:func:`expected_moves`), as for a route (``search_min_length``; on REVERIE
+   train, 308 of 335 searches stopped by a sighting one to three moves from the start failed);
 2. ``search_budget`` moves have been made, or the step cap is one move away.
 
 For a route:
@@ -115,7 +117,8 @@ def _approach(target, sit: Situation, candidates: Sequence[DecisionCandidate]) -
 def _search_stop(inp: DecideInput, sit: Situation) -> Decision | None:
     s = sit.settings
     seen = sightings(sit)
-    if seen and inp.step >= s.search_early_moves:
+    long_enough = not s.search_min_length or inp.step >= s.min_fraction * expected_moves(sit.parsed.expected_moves, s)
+    if seen and long_enough and inp.step >= s.search_early_moves:
         m, o = seen[0]
         room = in_goal_room(sit)
         # early, only in the goal's room; then anywhere but another room; late, anywhere

@@ -142,6 +142,13 @@ class OfflineSettings:
     """A sighting of the target in the goal's room stops from this many moves on."""
     search_min_moves: int = 2
     """A sighting of the target where the room is unknown stops from this many moves on."""
+    search_min_length: bool = True
+    """A sighting stops a search only once it has made :attr:`min_fraction` of its expected moves
+    (:func:`~.decider.expected_moves`), as a route's stop waits; False: from :attr:`search_early_moves`
+    on, whatever the length. On REVERIE v2 train (3 × 1,000 searches) sightings stopped 335 searches
+    at moves 1–3 and 27 of those succeeded (99.6 % of the split's reference paths have 4 edges or
+    more); the rule waits 3–4 moves there (evals/README, "After the held-out look: a search stops no
+    earlier than a route")."""
     search_budget: float = 14.0
     """Moves after which a search that has not seen its target stops anyway."""
     search_target: float = 0.8
