@@ -54,7 +54,7 @@ SWEEPS: dict[str, list[tuple[str, Sequence[Any]]]] = {
     ],
     "reverie-v2": [
         ("search_budget", (9.0, 11.0, 14.0)),
-        ("search_room_confirm", (6, 8, 10)),
+        ("search_room_confirm", (None, 6, 8, 10)),  # None: the route's run-long length (evals/README)
         ("search_min_moves", (2, 3, 4)),
         ("search_min_length", (True, False)),  # False: sightings stop from search_early_moves on (evals/README)
         ("search_target", (0.5, 0.8, 0.9)),

@@ -80,11 +80,19 @@ def test_search_does_not_stop_for_a_sighting_too_early_or_without_it():
 
 
 def test_a_sighting_in_the_wrong_room_stops_only_late():
-    early, late = DEFAULT.search_min_moves + 1, DEFAULT.search_room_confirm
-    assert early < late
+    s = DEFAULT
+    assert s.search_room_confirm is None  # late = when a route would stop anyway
+    late = math.ceil(expected_moves(parse_instruction(TASK).expected_moves, s) + s.overrun)
+    early = s.search_min_moves + 1
+    assert early < late - 1
     assert _decide(early, objects=(SINK,), answers=(SEEN,), room="kitchen").action == "move"
+    assert _decide(late - 1, objects=(SINK,), answers=(SEEN,), room="kitchen").action == "move"
     assert _decide(late, objects=(SINK,), answers=(SEEN,), room="kitchen").action == "stop"
     assert _decide(early, objects=(SINK,), answers=(SEEN,), room="bathroom").action == "stop"
+    # a number is a fixed count instead
+    fixed = offline_roles(search_min_length=False, search_room_confirm=late + 2)
+    assert _decide(late, objects=(SINK,), answers=(SEEN,), room="kitchen", roles=fixed).action == "move"
+    assert _decide(late + 2, objects=(SINK,), answers=(SEEN,), room="kitchen", roles=fixed).action == "stop"
 
 
 def test_a_sighting_stops_a_search_only_once_it_has_come_as_far_as_a_route_would():

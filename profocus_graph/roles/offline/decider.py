@@ -9,9 +9,11 @@ knobs are fields of :class:`~.settings.OfflineSettings`.
 
 1. the target is in sight (:func:`~.search.sightings`) and the agent is in the goal's room, after
    ``search_early_moves`` moves; or not known to be in another room, after ``search_min_moves``;
-   or wherever it is, after ``search_room_confirm`` — and, in every case, after ``min_fraction`` of
-   the expected moves (:func:`expected_moves`), as for a route (``search_min_length``; on REVERIE
-   train, 308 of 335 searches stopped by a sighting one to three moves from the start failed);
+   or wherever it is, once it has run as long as a route runs before it stops anyway (the expected
+   moves plus ``overrun``; ``search_room_confirm`` a fixed count instead) — and, in every case,
+   after ``min_fraction`` of the expected moves (:func:`expected_moves`), as for a route
+   (``search_min_length``; on REVERIE train, 308 of 335 searches stopped by a sighting one to three
+   moves from the start failed);
 2. ``search_budget`` moves have been made, or the step cap is one move away.
 
 For a route:
@@ -117,12 +119,14 @@ def _approach(target, sit: Situation, candidates: Sequence[DecisionCandidate]) -
 def _search_stop(inp: DecideInput, sit: Situation) -> Decision | None:
     s = sit.settings
     seen = sightings(sit)
-    long_enough = not s.search_min_length or inp.step >= s.min_fraction * expected_moves(sit.parsed.expected_moves, s)
+    expected = expected_moves(sit.parsed.expected_moves, s)
+    long_enough = not s.search_min_length or inp.step >= s.min_fraction * expected
+    late = expected + s.overrun if s.search_room_confirm is None else s.search_room_confirm
     if seen and long_enough and inp.step >= s.search_early_moves:
         m, o = seen[0]
         room = in_goal_room(sit)
         # early, only in the goal's room; then anywhere but another room; late, anywhere
-        if room or (room is None and inp.step >= s.search_min_moves) or inp.step >= s.search_room_confirm:
+        if room or (room is None and inp.step >= s.search_min_moves) or inp.step >= late:
             where = f" in the {sit.evidence.room}" if sit.evidence.room else ""
             return Decision(action="stop", reason=f"the {o.name} is in sight{where} (match {m:.2f})")
     if inp.step >= s.search_budget or inp.step >= inp.max_steps - 1:

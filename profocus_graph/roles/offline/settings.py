@@ -171,8 +171,12 @@ class OfflineSettings:
     """Against leaving the goal's room once in it (a direction without its cues)."""
     search_width: float = 50.0
     """Degrees either side of a direction within which a cue is "that way"."""
-    search_room_confirm: int = 8
-    """After this many moves, a sighting of the target in a room other than the goal's also stops."""
+    search_room_confirm: int | None = None
+    """When a sighting of the target in a room other than the goal's also stops. None (the default):
+    once the search has run as long as a route runs before it stops anyway (its expected moves plus
+    :attr:`overrun`, 5–6 moves on REVERIE); a number: after that many moves (8 before). On REVERIE v2
+    train (five 1,000-episode seeds) None won more searches than it lost and raised SPL on every seed
+    (evals/README, "After the held-out look: a search stops no earlier than a route")."""
     search_backtrack: float = 0.1
     """:attr:`backtrack` in an object search, where going back to a branch not yet looked into is
     part of searching (a route that jumps back has lost its way: it pays the larger :attr:`backtrack`)."""
@@ -242,7 +246,10 @@ class OfflineSettings:
             "describe_max_pixels": self.describe_max_pixels >= 1,
             "reached": self.reached > 0,
             "value_ceiling": 0.0 <= self.value_floor < self.value_ceiling <= 1.0,
-            "search_min_moves": 0 <= self.search_early_moves <= self.search_min_moves <= self.search_room_confirm,
+            "search_min_moves": 0
+            <= self.search_early_moves
+            <= self.search_min_moves
+            <= (math.inf if self.search_room_confirm is None else self.search_room_confirm),
             "room_sectors": self.room_sectors >= 1,
         }
         for name, ok in checks.items():
