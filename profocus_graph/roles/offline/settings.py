@@ -207,7 +207,8 @@ class OfflineSettings:
     score_weight: float = 0.2
     """Weight of the BD-MCTS score added to a candidate's value (ProFocus style)."""
     min_fraction: float = 0.8
-    """Stop at a reached target only after this share of the expected moves."""
+    """Stop at a reached target only after this share of the expected moves (a search at a
+    sighting too, with :attr:`search_min_length`)."""
     unvalued: float = 0.3
     """Ranking value of a distant candidate with neither a semantic value nor a score (before ``backtrack``)."""
     stale: float = 0.15
