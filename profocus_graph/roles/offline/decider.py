@@ -212,10 +212,11 @@ def _stood_on(inp: DecideInput) -> set[str]:
     return {x.waypoint for x in inp.trajectory if x.step < inp.step}
 
 
-def _rank_value(c: DecisionCandidate, inp: DecideInput, sit: Situation, style: str, back: float) -> float:
+def _rank_value(
+    c: DecisionCandidate, inp: DecideInput, sit: Situation, style: str, back: float, visited: set[str]
+) -> float:
     s = sit.settings
     past_labels = {x.label for x in inp.trajectory if x.step < inp.step}
-    visited = _stood_on(inp)
     bonus = s.score_weight * c.score if c.score is not None and style == "profocus" else 0.0
     seen_before = len(c.path) >= 2 and c.path[-2] in past_labels
     if c.adjacent and c.semantic_value is not None and len(c.path) >= 2 and not seen_before:
@@ -237,20 +238,21 @@ def _rank_value(c: DecisionCandidate, inp: DecideInput, sit: Situation, style: s
 def rank_candidates(inp: DecideInput, sit: Situation, style: str = "profocus") -> list[tuple[float, DecisionCandidate]]:
     """Every candidate with its ranking value, best first (see module doc; ties by label)."""
     s = sit.settings
+    visited = _stood_on(inp)
     # a neighbour in view is valued here and never pays the jump price: value it once
     near = {
-        i: _rank_value(c, inp, sit, style, 0.0)
+        i: _rank_value(c, inp, sit, style, 0.0, visited)
         for i, c in enumerate(inp.candidates)
         if c.adjacent and c.heading is not None
     }
     if s.lost_below is None:  # lost only with no neighbour in view left to stand on
-        visited = _stood_on(inp)
         lost = all(inp.candidates[i].waypoint in visited for i in near)
     else:
         lost = max(near.values(), default=-math.inf) < s.lost_below
     back = s.search_backtrack if sit.search or lost else s.backtrack
     ranked = [
-        (near[i] if i in near else _rank_value(c, inp, sit, style, back), c) for i, c in enumerate(inp.candidates)
+        (near[i] if i in near else _rank_value(c, inp, sit, style, back, visited), c)
+        for i, c in enumerate(inp.candidates)
     ]
     return sorted(ranked, key=lambda vc: (-vc[0], vc[1].label))
 

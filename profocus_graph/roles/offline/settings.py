@@ -147,8 +147,8 @@ class OfflineSettings:
     (:func:`~.decider.expected_moves`), as a route's stop waits; False: from :attr:`search_early_moves`
     on, whatever the length. On REVERIE v2 train (3 × 1,000 searches) sightings stopped 335 searches
     at moves 1–3 and 27 of those succeeded (99.6 % of the split's reference paths have 4 edges or
-    more); the rule waits 3–4 moves there (evals/README, "After the held-out look: a search stops no
-    earlier than a route")."""
+    more); the rule waits 3–5 moves there, 3.0–3.5 for 919 of 1,000 searches (evals/README, "After
+    the held-out look: a search stops no earlier than a route")."""
     search_budget: float = 14.0
     """Moves after which a search that has not seen its target stops anyway."""
     search_target: float = 0.8
@@ -174,7 +174,7 @@ class OfflineSettings:
     search_room_confirm: int | None = None
     """When a sighting of the target in a room other than the goal's also stops. None (the default):
     once the search has run as long as a route runs before it stops anyway (its expected moves plus
-    :attr:`overrun`, 5–6 moves on REVERIE); a number: after that many moves (8 before). On REVERIE v2
+    :attr:`overrun`, 5–6 moves for most REVERIE searches); a number: after that many moves (8 before). On REVERIE v2
     train (five 1,000-episode seeds) None won more searches than it lost and raised SPL on every seed
     (evals/README, "After the held-out look: a search stops no earlier than a route")."""
     search_backtrack: float = 0.1
