@@ -43,6 +43,7 @@ SWEEPS: dict[str, list[tuple[str, Sequence[Any]]]] = {
         ("overrun", (0.5, 1.0, 1.5)),
         ("backtrack", (0.1, 0.5, 1.0)),
         ("lost_below", (None, 0.3, 0.5)),  # None: lost only with nothing new in view (evals/README)
+        ("facing_frame", (True, False)),  # False: an opening "Facing the sink, ..." is a clause (evals/README)
         ("min_fraction", (0.6, 0.8, 1.0)),
         ("reached", (2.0, 2.5, 3.0)),
         ("room_sectors", (2, 3, 4)),

@@ -118,3 +118,25 @@ def test_a_route_ending_with_stop_clauses_keeps_them():
 def test_a_stop_before_a_last_clause_that_both_moves_and_stops_is_a_waypoint():
     p = parse_instruction("Exit the room. Stay there. Walk straight to the stop sign.")  # the last moves and stops
     assert [(c.stop, c.budget > 0) for c in p.clauses] == [(False, True), (False, True), (True, True)]
+
+
+def test_an_opening_that_says_which_way_the_agent_faces_is_a_frame_not_a_clause():
+    cases = {
+        "Facing the sink, go left. Stop at the door.": ("sink", 0.0, "go left"),
+        "While facing the sofa turn left and walk past the statue.": ("sofa", 0.0, "turn left"),
+        "With the windows on your left, walk through the room.": ("windows", 90.0, "walk through the room"),
+        "With the table to your right walk forward.": ("table", -90.0, "walk forward"),
+        "With the window behind you and a wall to your right, move forward.": ("window", 180.0, "move forward"),
+        "With your back to the bed, walk out of the room.": ("bed", 180.0, "walk out of the room"),
+    }
+    for text, (landmark, forward, first) in cases.items():
+        p = parse_instruction(text)
+        assert p.anchor is not None, text
+        assert (p.anchor.landmark.text, p.anchor.forward, p.clauses[0].text) == (landmark, forward, first), text
+    # no frame: a landmark placed mid-route, an opening with no landmark, or the reading turned off
+    from profocus_graph.roles.offline.settings import DEFAULT
+
+    for text in ("Walk past the sofa on your left.", "With care, walk to the door.", "Turn left and face the stairs."):
+        assert parse_instruction(text).anchor is None, text
+    off = parse_instruction("Facing the sink, go left.", DEFAULT.with_(facing_frame=False))
+    assert off.anchor is None and off.clauses[0].text == "facing the sink"

@@ -163,6 +163,20 @@ def test_values_cover_every_new_waypoint_and_follow_the_turn_cue():
     assert v == {"W1": 0.85, "W2": 0.1774, "W3": 0.15}
 
 
+def test_a_first_move_reads_its_turn_from_the_way_the_opening_says_the_agent_faces():
+    # "facing the sink" with the sink on the right: its left is straight ahead of the agent
+    sink = (ViewObject(name="sink", heading=90.0, distance=4.0),)
+    v = _value("Facing the sink, go left and walk to the door.", (-90.0, 0.0, 90.0), objects=sink)
+    assert max(v, key=v.get) == "W2"
+    # the sink out of view: the turn is read from the agent's own heading, as without the opening
+    v = _value("Facing the sink, go left and walk to the door.", (-90.0, 0.0, 90.0))
+    assert max(v, key=v.get) == "W1"
+    # "with the sofa behind you, walk forward": forward is away from the sofa
+    sofa = (ViewObject(name="sofa", heading=-90.0, distance=2.0),)
+    v = _value("With the sofa behind you, walk forward to the door.", (-90.0, 0.0, 90.0), objects=sofa)
+    assert max(v, key=v.get) == "W3"
+
+
 def test_values_follow_landmarks_and_their_perceived_attributes():
     objects = (
         ViewObject(name="chair", heading=-45.0, distance=3.0),

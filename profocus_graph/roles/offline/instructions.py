@@ -21,6 +21,11 @@ An instruction is cut into sentences (``.``, ``!``, ``?``, ``;``), each sentence
 
 :attr:`ParsedInstruction.stop_target` is the landmark the route ends at: the stop clause's own
 landmark, else the last landmark before it that is not passed.
+
+An instruction may open by saying which way the agent faces (*Facing the sink, go left*, *With the
+windows on your left, walk …*, *With your back to the bed, …*): that opening is not a clause but an
+:class:`Anchor`, the frame in which the first clauses' *left*, *right* and *forward* are meant
+(``facing_frame``; 254 of R2R train's 14,039 instructions open so).
 """
 
 from __future__ import annotations
@@ -32,7 +37,15 @@ from functools import lru_cache
 from profocus_graph.roles.offline.settings import DEFAULT, OfflineSettings
 from profocus_graph.roles.offline.vocabulary import COLOURS, MATERIALS, ORDINALS, find_nouns, is_room, tokens
 
-__all__ = ["Landmark", "Clause", "ParsedInstruction", "parse_instruction", "clause_budget", "DIRECTION_HEADINGS"]
+__all__ = [
+    "Landmark",
+    "Clause",
+    "Anchor",
+    "ParsedInstruction",
+    "parse_instruction",
+    "clause_budget",
+    "DIRECTION_HEADINGS",
+]
 
 DIRECTION_HEADINGS: dict[str, float] = {
     "straight": 0.0,
@@ -173,9 +186,21 @@ class Clause:
 
 
 @dataclass(frozen=True, slots=True)
+class Anchor:
+    """The way the agent faces when the instruction begins, told by a landmark."""
+
+    landmark: Landmark
+    forward: float
+    """Where *forward* is, in degrees from the landmark's heading: 0 facing it, 180 with it behind
+    (*your back to the bed*), +90 with it on the left, −90 on the right."""
+
+
+@dataclass(frozen=True, slots=True)
 class ParsedInstruction:
     text: str
     clauses: tuple[Clause, ...] = field(default=())
+    anchor: Anchor | None = None
+    """The opening's frame (*Facing the sink, …*), when there is one (see module doc)."""
 
     @property
     def empty(self) -> bool:
@@ -350,11 +375,68 @@ def clause_budget(clause: Clause, settings: OfflineSettings = DEFAULT) -> float:
     return b
 
 
+_FACING = re.compile(
+    r"^\s*(?:(?:while|when|by|start(?:ing)?|stand(?:ing)?|turn(?:ing)?(?: around)?(?: to| and)?)\s+)*(?:facing|face)\s+(?:towards?\s+)?"
+)
+_WITH = re.compile(r"^\s*with\s+")
+_ON_SIDE = re.compile(r"^(?P<np>.+?)\s+(?:on|to|at)\s+(?:your|the)\s+(?P<side>left|right)\b")
+_BEHIND = re.compile(r"^(?:your\s+back\s+(?:to|towards?|against)\s+(?P<np>.+)|(?P<np2>.+?)\s+behind\s+you\b)")
+_NP_END = re.compile(r",|\b(?:and|then|so|while|until|with)\b")
+
+
+def _phrase_words(text: str) -> list[str]:
+    """The words of a noun phrase up to the first comma, conjunction or navigation verb."""
+    cut = _NP_END.search(text)
+    words = tokens(text[: cut.start()] if cut else text)
+    for i, w in enumerate(words):
+        if w in _VERBS and i > 0:
+            return words[:i]
+    return words
+
+
+def _anchor(text: str) -> tuple[Anchor | None, str]:
+    """The opening's :class:`Anchor` and the text left after it (the whole text when there is none)."""
+    low = text.lower()
+    m = _FACING.match(low)
+    if m:
+        rest = low[m.end() :]
+        words, forward = _phrase_words(rest), 0.0
+    else:
+        m = _WITH.match(low)
+        if not m:
+            return None, text
+        rest = low[m.end() :]
+        clause = rest[: _NP_END.search(rest).start()] if _NP_END.search(rest) else rest
+        side, behind = _ON_SIDE.match(clause), _BEHIND.match(clause)
+        if behind:
+            words, forward = tokens(behind.group("np") or behind.group("np2")), 180.0
+        elif side:
+            words, forward = tokens(side.group("np")), 90.0 if side.group("side") == "left" else -90.0
+        else:
+            return None, text
+    found = [lm for lm in _landmarks(words, None)]
+    if not found:
+        return None, text
+    # the rest of the text starts after the phrase that placed the landmark
+    tail = rest
+    for w in words:
+        k = tail.find(w)
+        tail = tail[k + len(w) :] if k >= 0 else tail
+    tail = re.sub(r"^\s*(?:(?:on|to|at)\s+(?:your|the)\s+(?:left|right)|behind\s+you)?[\s,]*", "", tail)
+    # a second landmark placing the agent (*… behind you and a wall to your right*) is part of it
+    more = re.match(r"^and\s+([^,]*?\s+(?:(?:on|to|at)\s+(?:your|the)\s+(?:left|right)|behind\s+you))\b[\s,]*", tail)
+    if more and not set(tokens(more.group(1))) & _VERBS:
+        tail = tail[more.end() :]
+    tail = re.sub(r"^(?:and\s+|then\s+)", "", tail)
+    return Anchor(found[0], forward), tail
+
+
 @lru_cache(maxsize=4096)
 def parse_instruction(text: str, settings: OfflineSettings = DEFAULT) -> ParsedInstruction:
     """Parse an instruction into ordered clauses (see module doc); ``settings`` give the budgets. Pure and cached."""
     clauses = []
-    for idx, part in enumerate(_split(text or "")):
+    anchor, body = _anchor(text or "") if settings.facing_frame else (None, text or "")
+    for idx, part in enumerate(_split(body)):
         words = tokens(part)
         s = " ".join(words)
         stop = any(re.search(r"\b" + w.strip() + r"\b", s) for w in _STOP_WORDS)
@@ -374,7 +456,7 @@ def parse_instruction(text: str, settings: OfflineSettings = DEFAULT) -> ParsedI
             motion=motion,
         )
         clauses.append(replace(c, budget=clause_budget(c, settings)))
-    return ParsedInstruction(text=text, clauses=tuple(_waypoint_stops(clauses, settings)))
+    return ParsedInstruction(text=text, clauses=tuple(_waypoint_stops(clauses, settings)), anchor=anchor)
 
 
 def _waypoint_stops(clauses: list[Clause], settings: OfflineSettings) -> list[Clause]:

@@ -12,7 +12,10 @@ direction cue               ``w_turn · (fit − 0.5)`` for the current clause's
                             left*: fit 1 at −90°, Gaussian of width ``fit_width``), ``w_side``
                             for a landmark's side (*the door on your left*), ``w_ahead`` for the
                             implicit "keep going" of a motion clause without a cue (0 at step 0,
-                            where the agent's heading is arbitrary)
+                            where the agent's heading is arbitrary) — at step 0, when the
+                            instruction opens with the way the agent faces (*Facing the sink, go
+                            left*; :class:`~.instructions.Anchor`) and that landmark is in view,
+                            every cue is read from the way it sets, as after a first move
 landmarks of the clause     ``+w_landmark · m`` with ``m`` the best match of a landmark of the
                             current clause seen within ``landmark_width`` of the heading
                             (attributes included, see :func:`~.grounding.match`); the next
@@ -39,14 +42,14 @@ from collections.abc import Sequence
 
 from profocus_graph.contracts import ViewObject
 from profocus_graph.perception.geometry import wrap_deg
-from profocus_graph.roles.offline.grounding import Progress, direction_fit, landmark_in_direction
+from profocus_graph.roles.offline.grounding import Progress, direction_fit, landmark_in_direction, match
 from profocus_graph.roles.offline.instructions import Clause, ParsedInstruction
 from profocus_graph.roles.offline.search import search_value
 from profocus_graph.roles.offline.settings import DEFAULT, OfflineSettings
 from profocus_graph.roles.offline.situation import Situation
 from profocus_graph.roles.offline.vocabulary import canonical
 
-__all__ = ["waypoint_value", "route_value", "active_direction"]
+__all__ = ["waypoint_value", "route_value", "active_direction", "facing_frame"]
 
 _STAIRS = ("stairs", "railing", "banister")
 
@@ -65,6 +68,26 @@ def active_direction(clause: Clause | None, step: int, settings: OfflineSettings
     if step == 0:
         return None, 0.0
     return "straight", s.w_ahead
+
+
+def facing_frame(
+    parsed: ParsedInstruction, objects: Sequence[ViewObject], settings: OfflineSettings = DEFAULT
+) -> float | None:
+    """The heading (degrees, relative) the instruction's opening says is *forward*, or None.
+
+    The opening's landmark (:class:`~.instructions.Anchor`) must be in view, matched at least
+    ``match_plausible``; among several, the best match, then the one nearest the way the agent
+    looks (R2R's start heading carries a little: the reference's first move is within 30° ahead
+    in 25 % of train episodes, against 20 % of candidates)."""
+    a = parsed.anchor
+    if a is None:
+        return None
+    seen = [(match(a.landmark, o, settings), o) for o in objects]
+    seen = [(m, o) for m, o in seen if m >= settings.match_plausible]
+    if not seen:
+        return None
+    _, o = min(seen, key=lambda mo: (-mo[0], abs(wrap_deg(mo[1].heading)), mo[1].name))
+    return wrap_deg(o.heading + a.forward)
 
 
 def _near(objects: Sequence[ViewObject], heading: float, width: float, names: Sequence[str]) -> list[ViewObject]:
@@ -146,11 +169,13 @@ def route_value(
     current = clauses[progress.clause] if not progress.exhausted else None
     nxt = clauses[progress.clause + 1] if progress.clause + 1 < len(clauses) else None
     v, reasons = 0.0, []
-    direction, w = active_direction(current, step, s)
+    frame = facing_frame(parsed, objects, s) if step == 0 else None
+    # with the way the agent faces known, the first move reads its cues as any later one does
+    direction, w = active_direction(current, step if frame is None else 1, s)
     if direction is not None and w > 0:
-        fit = direction_fit(heading, direction, s)
+        fit = direction_fit(heading if frame is None else wrap_deg(heading - frame), direction, s)
         v += w * (fit - 0.5)
-        reasons.append(f"{direction} fit {fit:.2f}")
+        reasons.append(f"{direction} fit {fit:.2f}" + ("" if frame is None else f" facing {frame:.0f}"))
     for dv, why in (
         _landmark_terms(current, nxt, heading, objects, s),
         _exit_terms(current, heading, objects, s) if current is not None else (0.0, []),

@@ -69,6 +69,9 @@ class OfflineSettings:
     """Weight of the raw clause-budget sum against :attr:`length_prior`."""
     length_floor: float = 2.0
     """Never expect fewer moves than this."""
+    facing_frame: bool = True
+    """An opening that says which way the agent faces (*Facing the sink, go left*) is read as the
+    frame of the first move's directions (:class:`~.instructions.Anchor`); False: as a clause."""
 
     # --- progress through the clauses (grounding.track_progress)
     turn_match: float = 50.0
