@@ -133,6 +133,12 @@ def test_an_opening_that_says_which_way_the_agent_faces_is_a_frame_not_a_clause(
         p = parse_instruction(text)
         assert p.anchor is not None, text
         assert (p.anchor.landmark.text, p.anchor.forward, p.clauses[0].text) == (landmark, forward, first), text
+    # walking away from a landmark keeps its clause, with the landmark behind and not a landmark to go to
+    p = parse_instruction("Walk away from the bookshelf and straight past the stairs. Stop at the door.")
+    assert (p.anchor.landmark.category, p.anchor.forward) == ("bookshelf", 180.0)
+    assert [lm.category for lm in p.clauses[0].landmarks] == ["stairs"]
+    later = parse_instruction("Walk to the sofa, then walk away from the sofa to the door.")
+    assert later.anchor is None and [lm.category for c in later.clauses for lm in c.landmarks] == ["sofa", "door"]
     # no frame: a landmark placed mid-route, an opening with no landmark, or the reading turned off
     from profocus_graph.roles.offline.settings import DEFAULT
 

@@ -175,6 +175,9 @@ def test_a_first_move_reads_its_turn_from_the_way_the_opening_says_the_agent_fac
     sofa = (ViewObject(name="sofa", heading=-90.0, distance=2.0),)
     v = _value("With the sofa behind you, walk forward to the door.", (-90.0, 0.0, 90.0), objects=sofa)
     assert max(v, key=v.get) == "W3"
+    # "walk away from the sofa": the same, and the sofa draws the first move no more
+    v = _value("Walk away from the sofa and go to the door.", (-90.0, 0.0, 90.0), objects=sofa)
+    assert max(v, key=v.get) == "W3"
 
 
 def test_values_follow_landmarks_and_their_perceived_attributes():

@@ -25,7 +25,9 @@ landmark, else the last landmark before it that is not passed.
 An instruction may open by saying which way the agent faces (*Facing the sink, go left*, *With the
 windows on your left, walk …*, *With your back to the bed, …*): that opening is not a clause but an
 :class:`Anchor`, the frame in which the first clauses' *left*, *right* and *forward* are meant
-(``facing_frame``; 254 of R2R train's 14,039 instructions open so).
+(``facing_frame``; 254 of R2R train's 14,039 instructions open so). A first clause that walks *away
+from* a landmark (*Walk away from the bookshelf and …*; 143 more) keeps its clause and gives the same
+frame, the landmark behind; a landmark walked away from is never one to go to.
 """
 
 from __future__ import annotations
@@ -335,6 +337,8 @@ def _landmarks(words: list[str], side: str | None) -> tuple[Landmark, ...]:
             else:
                 break
             k -= 1
+        if k >= 1 and words[k - 1 : k + 1] == ["away", "from"]:
+            continue  # walked away from, not to: it places the agent (see _anchor)
         start = k + 1
         while start < i and words[start] in ("the", "a", "an", "your"):
             start += 1
@@ -382,6 +386,7 @@ _WITH = re.compile(r"^\s*with\s+")
 _ON_SIDE = re.compile(r"^(?P<np>.+?)\s+(?:on|to|at)\s+(?:your|the)\s+(?P<side>left|right)\b")
 _BEHIND = re.compile(r"^(?:your\s+back\s+(?:to|towards?|against)\s+(?P<np>.+)|(?P<np2>.+?)\s+behind\s+you\b)")
 _NP_END = re.compile(r",|\b(?:and|then|so|while|until|with)\b")
+_AWAY = re.compile(r"\baway from\s+(?P<np>.+)$")
 
 
 def _phrase_words(text: str) -> list[str]:
@@ -398,6 +403,11 @@ def _anchor(text: str) -> tuple[Anchor | None, str]:
     """The opening's :class:`Anchor` and the text left after it (the whole text when there is none)."""
     low = text.lower()
     m = _FACING.match(low)
+    away = _AWAY.search(re.split(r"[.,;!?]", low, maxsplit=1)[0])
+    if not m and not _WITH.match(low) and away:
+        # "walk away from the bookshelf": the first clause stays, the bookshelf is behind
+        found = _landmarks(_phrase_words(away.group("np")), None)
+        return (Anchor(found[0], 180.0), text) if found else (None, text)
     if m:
         rest = low[m.end() :]
         words, forward = _phrase_words(rest), 0.0
