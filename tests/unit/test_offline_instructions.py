@@ -128,6 +128,13 @@ def test_an_opening_that_says_which_way_the_agent_faces_is_a_frame_not_a_clause(
         "With the table to your right walk forward.": ("table", -90.0, "walk forward"),
         "With the window behind you and a wall to your right, move forward.": ("window", 180.0, "move forward"),
         "With your back to the bed, walk out of the room.": ("bed", 180.0, "walk out of the room"),
+        "Stand so the patio is behind you and walk past the table.": ("patio", 180.0, "walk past the table"),
+        "Turn so the stairs are to your right, then go through the doorway.": (
+            "stairs",
+            -90.0,
+            "go through the doorway",
+        ),
+        "Stand with the door behind you and go up the stairs.": ("door", 180.0, "go up the stairs"),
     }
     for text, (landmark, forward, first) in cases.items():
         p = parse_instruction(text)

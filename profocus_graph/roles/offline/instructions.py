@@ -23,11 +23,12 @@ An instruction is cut into sentences (``.``, ``!``, ``?``, ``;``), each sentence
 landmark, else the last landmark before it that is not passed.
 
 An instruction may open by saying which way the agent faces (*Facing the sink, go left*, *With the
-windows on your left, walk …*, *With your back to the bed, …*): that opening is not a clause but an
-:class:`Anchor`, the frame in which the first clauses' *left*, *right* and *forward* are meant
-(``facing_frame``; 254 of R2R train's 14,039 instructions open so). A first clause that walks *away
-from* a landmark (*Walk away from the bookshelf and …*; 143 more) keeps its clause and gives the same
-frame, the landmark behind; a landmark walked away from is never one to go to.
+windows on your left, walk …*, *With your back to the bed, …*, *Stand so the patio is behind you
+and …*): that opening is not a clause but an :class:`Anchor`, the frame in which the first clauses'
+*left*, *right* and *forward* are meant (``facing_frame``; 295 of R2R train's 14,039 instructions
+open so). A first clause that walks *away from* a landmark (*Walk away from the bookshelf and …*; 112
+more) keeps its clause and gives the same frame, the landmark behind; a landmark walked away from
+is never one to go to.
 """
 
 from __future__ import annotations
@@ -382,7 +383,11 @@ def clause_budget(clause: Clause, settings: OfflineSettings = DEFAULT) -> float:
 _FACING = re.compile(
     r"^\s*(?:(?:while|when|by|start(?:ing)?|stand(?:ing)?|turn(?:ing)?(?: around)?(?: to| and)?)\s+)*(?:facing|face)\s+(?:towards?\s+)?"
 )
-_WITH = re.compile(r"^\s*with\s+")
+_WITH = re.compile(r"^\s*(?:(?:stand|standing)\s+)?with\s+")
+_SO = re.compile(
+    r"^\s*(?:stand|turn(?:\s+around)?|position yourself|orient yourself)\s+so\s+(?:that\s+)?(?P<np>.+?)\s+(?:is|are)\s+"
+    r"(?:directly\s+)?(?:(?P<behind>behind you|at your back)|(?:on|to)\s+your\s+(?P<side>left|right))[\s,]*(?:and\s+|then\s+)?"
+)
 _ON_SIDE = re.compile(r"^(?P<np>.+?)\s+(?:on|to|at)\s+(?:your|the)\s+(?P<side>left|right)\b")
 _BEHIND = re.compile(r"^(?:your\s+back\s+(?:to|towards?|against)\s+(?P<np>.+)|(?P<np2>.+?)\s+behind\s+you\b)")
 _NP_END = re.compile(r",|\b(?:and|then|so|while|until|with)\b")
@@ -402,6 +407,14 @@ def _phrase_words(text: str) -> list[str]:
 def _anchor(text: str) -> tuple[Anchor | None, str]:
     """The opening's :class:`Anchor` and the text left after it (the whole text when there is none)."""
     low = text.lower()
+    so = _SO.match(low)
+    if so:
+        # "stand so the patio is behind you and walk …"
+        found = _landmarks(tokens(so.group("np")), None)
+        if not found:
+            return None, text
+        forward = 180.0 if so.group("behind") else 90.0 if so.group("side") == "left" else -90.0
+        return Anchor(found[0], forward), low[so.end() :]
     m = _FACING.match(low)
     away = _AWAY.search(re.split(r"[.,;!?]", low, maxsplit=1)[0])
     if not m and not _WITH.match(low) and away:
