@@ -437,7 +437,7 @@ def _anchor(text: str) -> tuple[Anchor | None, str]:
             words, forward = tokens(side.group("np")), 90.0 if side.group("side") == "left" else -90.0
         else:
             return None, text
-    found = [lm for lm in _landmarks(words, None)]
+    found = _landmarks(words, None)
     if not found:
         return None, text
     # the rest of the text starts after the phrase that placed the landmark

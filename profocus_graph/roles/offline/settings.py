@@ -70,8 +70,9 @@ class OfflineSettings:
     length_floor: float = 2.0
     """Never expect fewer moves than this."""
     facing_frame: bool = True
-    """An opening that says which way the agent faces (*Facing the sink, go left*) is read as the
-    frame of the first move's directions (:class:`~.instructions.Anchor`); False: as a clause."""
+    """An opening that says which way the agent faces (*Facing the sink, go left*; *Walk away from
+    the bed and …*) is read as the frame of the first move's directions (:class:`~.instructions.Anchor`);
+    False: as a clause (a landmark walked away from is not one to go to either way)."""
 
     # --- progress through the clauses (grounding.track_progress)
     turn_match: float = 50.0
