@@ -207,16 +207,22 @@ def should_stop(inp: DecideInput, sit: Situation, ranked: Sequence[tuple[float, 
     return _route_stop(inp, sit, max(sem, default=0.0))
 
 
-def _stood_on(inp: DecideInput) -> set[str]:
-    """The waypoints the agent stood on before this step."""
-    return {x.waypoint for x in inp.trajectory if x.step < inp.step}
+def _stood_on(inp: DecideInput) -> tuple[set[str], set[str]]:
+    """The waypoints the agent stood on before this step, and their labels."""
+    past = [x for x in inp.trajectory if x.step < inp.step]
+    return {x.waypoint for x in past}, {x.label for x in past}
 
 
 def _rank_value(
-    c: DecisionCandidate, inp: DecideInput, sit: Situation, style: str, back: float, visited: set[str]
+    c: DecisionCandidate,
+    inp: DecideInput,
+    sit: Situation,
+    style: str,
+    back: float,
+    visited: set[str],
+    past_labels: set[str],
 ) -> float:
     s = sit.settings
-    past_labels = {x.label for x in inp.trajectory if x.step < inp.step}
     bonus = s.score_weight * c.score if c.score is not None and style == "profocus" else 0.0
     seen_before = len(c.path) >= 2 and c.path[-2] in past_labels
     if c.adjacent and c.semantic_value is not None and len(c.path) >= 2 and not seen_before:
@@ -238,10 +244,10 @@ def _rank_value(
 def rank_candidates(inp: DecideInput, sit: Situation, style: str = "profocus") -> list[tuple[float, DecisionCandidate]]:
     """Every candidate with its ranking value, best first (see module doc; ties by label)."""
     s = sit.settings
-    visited = _stood_on(inp)
+    visited, labels = _stood_on(inp)
     # a neighbour in view is valued here and never pays the jump price: value it once
     near = {
-        i: _rank_value(c, inp, sit, style, 0.0, visited)
+        i: _rank_value(c, inp, sit, style, 0.0, visited, labels)
         for i, c in enumerate(inp.candidates)
         if c.adjacent and c.heading is not None
     }
@@ -251,7 +257,7 @@ def rank_candidates(inp: DecideInput, sit: Situation, style: str = "profocus") -
         lost = max(near.values(), default=-math.inf) < s.lost_below
     back = s.search_backtrack if sit.search or lost else s.backtrack
     ranked = [
-        (near[i] if i in near else _rank_value(c, inp, sit, style, back, visited), c)
+        (near[i] if i in near else _rank_value(c, inp, sit, style, back, visited, labels), c)
         for i, c in enumerate(inp.candidates)
     ]
     return sorted(ranked, key=lambda vc: (-vc[0], vc[1].label))
