@@ -97,10 +97,42 @@ def test_no_task_verb_falls_back_to_the_last_object_noun():
 def test_route_phrases_are_not_targets():
     assert parse_goal("Walk down the hall and make a sharp left.").target is None
     assert parse_goal("Make your way to the kitchen.").target is None
-    assert parse_goal("Go to the bathroom and make sure the light is on").task is None
     # a size word may start a target phrase (*the furthest towel*), a turn's *left* / *right* not
     assert parse_goal("Take a right past the guitar and go to the bathroom.").task is None
     assert parse_goal("Take the furthest towel").target.head == "towel"
+
+
+@pytest.mark.parametrize(
+    ("text", "expected"),
+    [
+        ("Go to the bathroom and make sure that the light is on", ("make", "light")),
+        ("Journey to the bathroom on level 1 and check if the toilet needs to be flushed", ("check", "toilet")),
+        (
+            "Go to the laundry room and check to make sure that the washing machine is empty",
+            ("check", "washing machine"),
+        ),
+        # a quantity read off a thing is not the thing
+        ("Go to the kitchen and make sure the time on the wall clock is correct", ("make", "clock")),
+        ("Go to the entryway and check if there is anything on top of the banister", ("check", "banister")),
+        ("Go to the patio kitchen and make sure that the extractor is turned off", ("make", "extractor")),
+        # the particle after the object: *turn the sink on*
+        ("Go to the kitchen on level 1 and turn the sink on", ("turn", "sink")),
+        ("Go to the lobby on level 1 and activate the switch", ("activate", "switch")),
+    ],
+)
+def test_a_check_or_a_late_particle_names_the_object(text, expected):
+    g = parse_goal(text)
+    assert (g.task, g.target.text if g.target else None) == expected
+    assert situation(text, (), (), (), 0).search
+
+
+def test_checks_that_name_no_object_and_route_verbs_stay_routes():
+    # *make sure to …* is an order, not a check
+    assert not situation("Walk down the hall and make sure to stop at the door.", (), (), (), 0).search
+    # R2R annotators write *Locate the stairs. Travel …*: a route, not a task
+    assert not situation("Locate the stairs. Travel up the stairs to the second landing.", (), (), (), 0).search
+    assert parse_goal("Turn right and walk across the kitchen.").task is None
+    assert parse_goal("Turn back, walk past the green vase on the left.").task is None  # no object after *turn*
 
 
 def test_going_upstairs_or_downstairs():

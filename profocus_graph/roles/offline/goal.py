@@ -20,6 +20,18 @@ dresser from the bedroom*. :func:`parse_goal` reads, without any dataset vocabul
   after the target, *the bedroom* in *bring me the picture … from the bedroom*);
 * ``vertical`` — ``up``/``down`` when the instruction says *upstairs*, *downstairs*, *go up …*.
 
+A verb of checking takes a clause rather than an object (*make sure that the light is on*, *check if
+the toilet needs flushing*, *tell me what the thermostat reads*, :data:`_CHECKS`): its target is the
+clause's first object noun, past a quantity read off it (*the time on the wall clock* → ``clock``);
+*make sure to stop …* is an order, not a check. *Turn*, *switch* and *cut* act on an object when
+*on* / *off* follows the verb or the object (*turn the sink on*; *turn back, walk past the vase on
+…* is a route). On REVERIE v2 train these readings and a few more task verbs (*activate*, *test*,
+*reset*, *answer* …) change 300 of the 10,290 instructions: 126 read as routes become searches (SR
+7.1 → 30.2 %), 170 searches get another target (24.1 → 30.0 %); in all 45 episodes won and 6 lost.
+R2R annotators write *Locate the stairs. Travel …* as a route, so *locate* is not a task verb; 4 R2R
+train instructions change their goal and walk the same, and no instruction of the bundled world
+changes.
+
 An instruction with no task verb (*Go to the lounge with the blue chair*) has no ``target``, unless
 its last object noun of the hand-written vocabulary gives one (``fallback=True``).
 
@@ -70,7 +82,8 @@ TASK_VERBS: frozenset[str] = frozenset(
     restock dispose discard pour squeeze hug smell read count photograph reposition retrieve
     deliver return swap steady dim brighten repair unload load unpack pack unstack prop tilt
     lean flatten smooth spin cover uncover borrow slide replenish drain change gaze wipe level
-    remake press scour rehang flick cut""".split()
+    remake press scour rehang flick cut activate deactivate test paint reset answer unscrew
+    screw destroy erase iron unclog break feel""".split()
 )
 """Verbs that act on the target object (hand-written; *turn*, *switch* and *cut* count with on/off)."""
 
@@ -237,13 +250,77 @@ def _verb_position(words: list[str], k: int) -> bool:
     return k == 0 or words[k - 1] in _VERB_CUES
 
 
+_CHECKS = {
+    "make": ("sure", "certain"),
+    "check": ("if", "whether", "that", "to", "for", "on", "the"),
+    "see": ("if", "whether"),
+    "tell": ("me", "us"),
+    "determine": ("if", "whether", "the", "what", "how"),
+    "verify": ("if", "whether", "that", "the"),
+    "ensure": ("that", "the"),
+    "find": ("out",),
+}
+"""Verbs of checking that take a clause (*make sure that the light is on*, *check if the tap drips*,
+*tell me what temperature the thermostat shows*): the object checked is the clause's first object
+noun."""
+
+
+_CLAUSE_OPENERS = frozenset(
+    """sure certain if whether that to see for on out me us there is are was were what which how many
+    much any whats the a an make about""".split()
+)
+
+
+_QUANTITIES = frozenset(
+    """time temperature leak noise sound dimension size colour color condition status setting brightness
+    damage anything something everything item""".split()
+)
+"""What a check reads off a thing rather than the thing (*the time on the clock*, *anything on the shelf*)."""
+
+
+def _checked_object(words: list[str], k: int) -> tuple[Phrase, int] | None:
+    """The object of a checking verb at ``words[k]`` (see :data:`_CHECKS`) and the index after it:
+    the clause's first object noun of the vocabulary (past a quantity read off it, *the time on the
+    wall clock*), else the phrase that opens the clause if it is short (*the extractor is off*)."""
+    follow = _CHECKS.get(words[k])
+    if follow is None or k + 1 >= len(words) or words[k + 1] not in follow:
+        return None
+    i = k + 1
+    while i < len(words) and words[i] in _CLAUSE_OPENERS:
+        if words[i] == "to" and (i + 1 >= len(words) or words[i + 1] not in _CHECKS):
+            return None  # *make sure to stop at the door*: an order, not a check
+        i += 1
+    for a, b, cat in find_nouns(words[i:]):
+        head = singular(words[i + b - 1])
+        if is_room(cat) or head in _NON_OBJECTS or head in _QUANTITIES:
+            continue
+        phrase, _ = _phrase(words[: i + b], i + a)
+        return (phrase or Phrase(text=" ".join(words[i + a : i + b]), head=head)), i + b
+    phrase, end = _phrase(words, i) if i < len(words) else (None, i)
+    if phrase is None or len(phrase.text.split()) > 2 or phrase.head in _NON_OBJECTS | _QUANTITIES:
+        return None
+    return phrase, end
+
+
 def _task_target(words: list[str]) -> tuple[str | None, Phrase | None, int]:
     """The first task verb whose object phrase names a thing: (verb, phrase, index after it)."""
     for k, w in enumerate(words):
+        if w in _CHECKS and _verb_position(words, k):
+            checked = _checked_object(words, k)
+            if checked is not None:
+                return w, checked[0], checked[1]
         if w not in TASK_VERBS or not _verb_position(words, k):
             continue
         nxt = words[k + 1] if k + 1 < len(words) else ""
         if w in ("turn", "switch", "cut") and nxt not in ("on", "off"):
+            # *turn the sink on*: the particle after the object
+            if nxt not in _DETERMINERS:
+                continue
+            phrase, end = _phrase(words, k + 1)
+            if phrase is None or end >= len(words) or words[end] not in ("on", "off"):
+                continue
+            if phrase.head not in _NON_OBJECTS and not is_room(_head_category(phrase.head) or ""):
+                return w, phrase, end
             continue
         if (w in ("make", "find") and nxt in ("your", "my", "our", "sure", "certain", "way")) or nxt == "sure":
             continue
