@@ -116,7 +116,7 @@ def test_search_stops_at_its_budget():
     assert d.action == "stop" and "not found" in d.reason
 
 
-def _values(objects, headings=(-90.0, 0.0, 90.0), step=1, roles=ROLES):
+def _values(objects, headings=(-90.0, 0.0, 90.0), step=1, roles=ROLES, room=None):
     inp = ValueInput(
         instruction=TASK,
         trajectory_caption="",
@@ -128,6 +128,7 @@ def _values(objects, headings=(-90.0, 0.0, 90.0), step=1, roles=ROLES):
         objects=tuple(objects),
         trajectory=_traj(step),
         step=step,
+        room=room,
     )
     return {v.waypoint: v.value for v in roles["value"].invoke(inp).values}
 
@@ -185,3 +186,16 @@ def test_a_search_prefers_no_heading_after_step_0_unless_told_to_keep_it():
     keep = offline_roles(DEFAULT.with_(search_keep_heading=True))
     v = _values((), headings=headings, step=1, roles=keep)
     assert v["W0"] > v["W1"] > v["W2"]  # ahead, then aside, then behind (−w_back)
+
+
+def test_a_search_heads_for_a_door_unless_it_knows_it_is_in_the_goal_room():
+    s, door = DEFAULT, (ViewObject(name="door", heading=0.0, distance=2.0),)
+    plain = _values(())
+    for room in ("kitchen", None):  # another room, or one no caption names
+        v = _values(door, room=room)
+        assert v["W1"] - plain["W1"] == pytest.approx(s.w_search_leave) and v["W0"] == v["W2"] == 0.5
+    inside = _values(door, room="bathroom")  # in the goal's room: a direction without its cues leaves it
+    assert inside["W1"] == pytest.approx(0.5 - s.w_search_stay)
+    known_only = offline_roles(DEFAULT.with_(search_leave_unknown=False))
+    assert _values(door, roles=known_only)["W1"] == 0.5  # the old rule: only in a room known to be another
+    assert _values(door, roles=known_only, room="kitchen")["W1"] - 0.5 == pytest.approx(s.w_search_leave)

@@ -18,7 +18,8 @@ at the map's candidates and answers from what is really there), else — agents 
   that way (``w_search_room_object``);
 * something that may be the target that way (``w_search_target`` · match, closer in angle better);
 * another object the instruction names that way (``w_search_reference``);
-* not yet in the goal's room: a door that way (``w_search_leave``); in it: ``−w_search_stay`` for a
+* not known to be in the goal's room (in another, or in one no caption names,
+  ``search_leave_unknown``): a door that way (``w_search_leave``); in it: ``−w_search_stay`` for a
   direction with none of its cues (leaving it);
 * no heading is preferred for its own sake: a search has no route to keep to, and on REVERIE v2
   train (seed 3, 600 episodes, after step 0) an unvisited neighbour ahead (within 30°) led nearer a
@@ -122,7 +123,9 @@ def _room_terms(sit: Situation, near: list[tuple[float, ViewObject]]) -> tuple[f
     if inside and named == 0 and not furniture:
         v -= s.w_search_stay
         why.append(f"leaves the {room}")
-    if inside is False and any(canonical(o.name) in ("door", "arch") for _, o in near):
+    # not known to be in it: the agent's room is another, or no caption names it
+    leaving = inside is False or (inside is None and s.search_leave_unknown)
+    if leaving and any(canonical(o.name) in ("door", "arch") for _, o in near):
         v += s.w_search_leave
         why.append("a door out")
     return v, why

@@ -170,7 +170,10 @@ class OfflineSettings:
     w_search_ahead: float = 0.15
     """Towards going on ahead rather than turning (after step 0), with :attr:`search_keep_heading` only."""
     w_search_leave: float = 0.1
-    """Towards a door while not in the goal's room (and the room is named)."""
+    """Towards a door while not known to be in the goal's room (the instruction names a room)."""
+    search_leave_unknown: bool = True
+    """:attr:`w_search_leave` also counts while no caption says which room the agent is in; False:
+    only in a room known to be another."""
     w_search_stay: float = 0.15
     """Against leaving the goal's room once in it (a direction without its cues)."""
     search_width: float = 50.0
