@@ -58,6 +58,7 @@ SWEEPS: dict[str, list[tuple[str, Sequence[Any]]]] = {
         ("search_room_confirm", (None, 6, 8, 10)),  # None: the route's run-long length (evals/README)
         ("search_min_moves", (2, 3, 4)),
         ("search_min_length", (True, False)),  # False: sightings stop from search_early_moves on (evals/README)
+        ("search_leave_unknown", (True, False)),  # False: the door bonus only in a room known to be another
         ("search_target", (0.5, 0.8, 0.9)),
         ("w_search_room", (0.15, 0.25, 0.35)),
         ("w_search_target", (0.2, 0.3, 0.4)),
