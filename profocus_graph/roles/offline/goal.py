@@ -22,7 +22,7 @@ dresser from the bedroom*. :func:`parse_goal` reads, without any dataset vocabul
 
 A verb of checking takes a clause rather than an object (*make sure that the light is on*, *check if
 the toilet needs flushing*, *tell me what the thermostat reads*, :data:`_CHECKS`): its target is the
-clause's first object noun, past a quantity read off it (*the time on the wall clock* → ``clock``);
+first object noun after it, past a quantity read off it (*the time on the wall clock* → ``clock``);
 *make sure to stop …* is an order, not a check. *Turn*, *switch* and *cut* act on an object when
 *on* / *off* follows the verb or the object (*turn the sink on*; *turn back, walk past the vase on
 …* is a route). On REVERIE v2 train these readings and a few more task verbs (*activate*, *test*,
@@ -261,8 +261,8 @@ _CHECKS = {
     "find": ("out",),
 }
 """Verbs of checking that take a clause (*make sure that the light is on*, *check if the tap drips*,
-*tell me what temperature the thermostat shows*): the object checked is the clause's first object
-noun."""
+*tell me what temperature the thermostat shows*): the object checked is the first object noun
+after the verb."""
 
 
 _CLAUSE_OPENERS = frozenset(
@@ -280,8 +280,9 @@ _QUANTITIES = frozenset(
 
 def _checked_object(words: list[str], k: int) -> tuple[Phrase, int] | None:
     """The object of a checking verb at ``words[k]`` (see :data:`_CHECKS`) and the index after it:
-    the clause's first object noun of the vocabulary (past a quantity read off it, *the time on the
-    wall clock*), else the phrase that opens the clause if it is short (*the extractor is off*)."""
+    the first object noun of the vocabulary after it (past a quantity read off it, *the time on the
+    wall clock*), else the phrase right after the verb's opening words if it is short (*the
+    extractor is off*)."""
     follow = _CHECKS.get(words[k])
     if follow is None or k + 1 >= len(words) or words[k + 1] not in follow:
         return None
