@@ -189,3 +189,14 @@ def test_search_or_route():
     assert not situation(route, (), (), (), 0).search
     assert not situation("Walk past the table and stop at the chair.", (), (), (), 0).search
     assert situation("Go to the lounge with the blue chair", (), (), (), 0).search  # one clause, an object
+
+
+def test_a_short_instruction_that_names_a_floor_and_never_stops_is_a_search():
+    assert parse_goal("Go to the bathroom on level 2 and climb on top of the toilet").floor
+    assert situation("Go to the bathroom on level 2 and climb on top of the toilet", (), (), (), 0).search
+    assert situation("Go to the sink next to the laundryroom door in the level 2", (), (), (), 0).search
+    # a floor in a route: a clause that stops, or more clauses than a search has
+    assert not situation("Walk up the stairs to the second level and stop at the top.", (), (), (), 0).search
+    route = "Go up the stairs to the top level. Then go to the bedroom on the left, and enter the walk in closet."
+    assert not situation(route, (), (), (), 0).search
+    assert not parse_goal("Go to the bathroom and clean the sink").floor

@@ -122,6 +122,10 @@ turn (*take a right past …*, *make another right*)."""
 _POSITION = re.compile(r"(?:right|left|middle|top|bottom|upper|lower|inner|outer|front|back|far|near)?-?most")
 """Position superlatives (*the rightmost cushion*, *the right-most towel*, *bottom most*): like size words, not part of the name."""
 _VERTICAL_UP = re.compile(r"\b(upstairs|go(ing)? up|climb|ascend|walk up|head up|up the stairs|up one level)\b")
+_FLOOR = re.compile(
+    r"\b(?:level|floor|lvl) (?:\d|one|two|three|four)\b"
+    r"|\b(?:1st|2nd|3rd|first|second|third|fourth|ground|top|bottom) (?:level|floor)\b"
+)
 _VERTICAL_DOWN = re.compile(r"\b(downstairs|go(ing)? down the stairs|descend|walk down the stairs|down one level)\b")
 
 
@@ -174,6 +178,8 @@ class Goal:
     references: tuple[Phrase, ...] = ()
     room: str | None = None
     vertical: str | None = None
+    floor: bool = False
+    """The instruction names a floor (*on level 2*, *the second floor*): it says where a goal is."""
     task: str | None = None
     """The task verb (``clean``), or None when the target is the fallback noun."""
     fallback: bool = False
@@ -394,6 +400,7 @@ def parse_goal(text: str) -> Goal:
         references=_references(words, target, whole),
         room=room,
         vertical=vertical,
+        floor=bool(_FLOOR.search(low)),
         task=verb,
         fallback=fallback,
     )

@@ -10,7 +10,8 @@ the decider all build it from their contract inputs, so they agree on where the 
 clean the sink*) when it names an object to find (:func:`~.goal.parse_goal`), gives at most
 ``search_max_cues`` turn cues, and has either at most ``search_max_clauses`` clauses with a task
 verb acting on the object, or a single clause naming a room (*go to the lounge with the blue
-chair*); otherwise it is a *route* (R2R style) to follow
+chair*), or at most ``search_max_clauses`` clauses that name a floor and never say stop (*the brown
+table in the hallway on level 1*); otherwise it is a *route* (R2R style) to follow
 clause by clause. (On 1,000 training instructions of each: 99 % of REVERIE's are searches and 1 %
 of R2R's.)
 """
@@ -70,6 +71,9 @@ def situation(
     ev = evidence_of(objects, answers, current_room(room, trajectory, step), settings)
     n = len(parsed.clauses)
     short = (goal.task is not None and n <= settings.search_max_clauses) or (n == 1 and goal.room is not None)
+    # a floor named in a short instruction that never says stop: where a goal is, not a route
+    floor = goal.floor and n <= settings.search_max_clauses and not any(c.stop for c in parsed.clauses)
+    short = short or floor
     search = not goal.empty and short and parsed.turn_cues <= settings.search_max_cues
     return Situation(
         parsed=parsed,
