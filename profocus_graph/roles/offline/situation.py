@@ -10,8 +10,8 @@ the decider all build it from their contract inputs, so they agree on where the 
 clean the sink*) when it names an object to find (:func:`~.goal.parse_goal`), gives at most
 ``search_max_cues`` turn cues, and has either at most ``search_max_clauses`` clauses with a task
 verb acting on the object, or a single clause naming a room (*go to the lounge with the blue
-chair*), or at most ``search_max_clauses`` clauses that name a floor and never say stop (*the brown
-table in the hallway on level 1*); otherwise it is a *route* (R2R style) to follow
+chair*), or at most ``search_max_clauses`` clauses that name a floor and never say stop (*go to the
+bathroom on level 2 and climb on top of the toilet*); otherwise it is a *route* (R2R style) to follow
 clause by clause. (On 1,000 training instructions of each: 99 % of REVERIE's are searches and 1 %
 of R2R's.)
 """
