@@ -284,6 +284,11 @@ _QUANTITIES = frozenset(
 """What a check reads off a thing rather than the thing (*the time on the clock*, *anything on the shelf*)."""
 
 
+def _names_thing(phrase: Phrase | None) -> bool:
+    """A phrase that names an object: not a room, not a way or a place (:data:`_NON_OBJECTS`)."""
+    return phrase is not None and phrase.head not in _NON_OBJECTS and not is_room(_head_category(phrase.head) or "")
+
+
 def _checked_object(words: list[str], k: int) -> tuple[Phrase, int] | None:
     """The object of a checking verb at ``words[k]`` (see :data:`_CHECKS`) and the index after it:
     the first object noun of the vocabulary after it (past a quantity read off it, *the time on the
@@ -304,7 +309,7 @@ def _checked_object(words: list[str], k: int) -> tuple[Phrase, int] | None:
         phrase, _ = _phrase(words[: i + b], i + a)
         return (phrase or Phrase(text=" ".join(words[i + a : i + b]), head=head)), i + b
     phrase, end = _phrase(words, i) if i < len(words) else (None, i)
-    if phrase is None or len(phrase.text.split()) > 2 or phrase.head in _NON_OBJECTS | _QUANTITIES:
+    if not _names_thing(phrase) or phrase.head in _QUANTITIES or len(phrase.text.split()) > 2:
         return None
     return phrase, end
 
@@ -324,9 +329,7 @@ def _task_target(words: list[str]) -> tuple[str | None, Phrase | None, int]:
             if nxt not in _DETERMINERS:
                 continue
             phrase, end = _phrase(words, k + 1)
-            if phrase is None or end >= len(words) or words[end] not in ("on", "off"):
-                continue
-            if phrase.head not in _NON_OBJECTS and not is_room(_head_category(phrase.head) or ""):
+            if _names_thing(phrase) and end < len(words) and words[end] in ("on", "off"):
                 return w, phrase, end
             continue
         if (w in ("make", "find") and nxt in ("your", "my", "our", "sure", "certain", "way")) or nxt == "sure":
@@ -337,7 +340,7 @@ def _task_target(words: list[str]) -> tuple[str | None, Phrase | None, int]:
             else k + 1
         )
         phrase, end = _phrase(words, start)
-        if phrase is None or phrase.head in _NON_OBJECTS or is_room(_head_category(phrase.head) or ""):
+        if not _names_thing(phrase):
             continue
         return w, phrase, end
     return None, None, 0
