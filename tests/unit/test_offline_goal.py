@@ -126,6 +126,38 @@ def test_a_check_or_a_late_particle_names_the_object(text, expected):
     assert situation(text, (), (), (), 0).search
 
 
+@pytest.mark.parametrize(
+    ("text", "expected"),
+    [
+        # no *and* or stop between the room and the task: the verb is mid-sentence
+        ("In the left most bedroom on the second floor clean the picture closest to the door", ("clean", "picture")),
+        (
+            "Go into the bedroom with a backgammon board and muscle shoals picture Remove the chair to the left of the table",
+            ("remove", "chair"),
+        ),
+        (
+            "Go to the bathroom on the second floor with 2 sinks and take a look at the picture closest to the door",
+            ("look", "picture"),
+        ),
+    ],
+)
+def test_a_task_verb_mid_sentence_acts_on_the_object_phrase_after_it(text, expected):
+    g = parse_goal(text)
+    assert (g.task, g.target.text if g.target else None, g.fallback) == (*expected, False)
+    assert situation(text, (), (), (), 0).search
+
+
+def test_mid_sentence_only_a_determiner_and_a_known_noun_make_a_task():
+    # *take a hard left* names no noun of the vocabulary; *the top* is a part, not an object
+    g = parse_goal("Walk past the sofa where the rug is, take a hard left and stop at the plant.")
+    assert g.task is None and g.fallback and g.target.head == "plant"
+    g = parse_goal("Go up the steps on your right. When you get the top turn right and stop.")
+    assert g.task is None
+    # a clause start still comes first: the strict reading wins over a later mid-sentence verb
+    g = parse_goal("Go to the kitchen and wipe the counter where you clean the sink")
+    assert (g.task, g.target.head) == ("wipe", "counter")
+
+
 def test_checks_that_name_no_object_and_route_verbs_stay_routes():
     # *make sure to …* is an order, not a check
     assert not situation("Walk down the hall and make sure to stop at the door.", (), (), (), 0).search

@@ -32,6 +32,15 @@ R2R annotators write *Locate the stairs. Travel …* as a route, so *locate* is 
 train instructions change their goal and walk the same, and no instruction of the bundled world
 changes.
 
+A task verb counts where a clause starts (first word, after *and*, *then*, *please* …); when no verb
+does, one in the middle of a sentence counts if a determiner and a noun of the vocabulary follow it:
+REVERIE annotators often write nothing between the room and the task (*… on the second floor clean
+the picture closest to the door*, *… shoals picture Remove the chair …*), which was read as naming
+the last noun (*door*, *table*). On REVERIE v2 train this changes 151 of the 10,290 instructions
+(14 become searches): SR 18.5 → 23.2 %, 14 episodes won, 7 lost; 41 R2R train instructions change
+their goal and walk the same but one, with the same success; no instruction of the bundled world
+changes.
+
 An instruction with no task verb (*Go to the lounge with the blue chair*) has no ``target``, unless
 its last object noun of the hand-written vocabulary gives one (``fallback=True``).
 
@@ -314,16 +323,32 @@ def _checked_object(words: list[str], k: int) -> tuple[Phrase, int] | None:
     return phrase, end
 
 
+_OBJECT_OPENERS = frozenset("the a an that this those these all some".split())
+"""Words that open an object phrase: a task verb in the middle of a sentence acts on one only then."""
+
+
 def _task_target(words: list[str]) -> tuple[str | None, Phrase | None, int]:
-    """The first task verb whose object phrase names a thing: (verb, phrase, index after it)."""
+    """The first task verb whose object phrase names a thing: (verb, phrase, index after it).
+
+    A verb counts where a clause starts (:func:`_verb_position`); failing that anywhere, if an
+    object phrase with a determiner follows it. REVERIE annotators often write no stop or *and*
+    between a room and the task (*on the second floor clean the picture …*, *… shoals picture
+    Remove the chair …*), and the instruction was otherwise read as naming its last noun."""
+    found = _task_target_at(words, strict=True)
+    return found if found[1] is not None else _task_target_at(words, strict=False)
+
+
+def _task_target_at(words: list[str], *, strict: bool) -> tuple[str | None, Phrase | None, int]:
     for k, w in enumerate(words):
-        if w in _CHECKS and _verb_position(words, k):
+        if strict and w in _CHECKS and _verb_position(words, k):
             checked = _checked_object(words, k)
             if checked is not None:
                 return w, checked[0], checked[1]
-        if w not in TASK_VERBS or not _verb_position(words, k):
+        if w not in TASK_VERBS or (strict and not _verb_position(words, k)):
             continue
         nxt = words[k + 1] if k + 1 < len(words) else ""
+        if not strict and _verb_position(words, k):
+            continue  # the strict pass read it
         if w in ("turn", "switch", "cut") and nxt not in ("on", "off"):
             # *turn the sink on*: the particle after the object
             if nxt not in _DETERMINERS:
@@ -339,9 +364,11 @@ def _task_target(words: list[str]) -> tuple[str | None, Phrase | None, int]:
             if w in ("look", "sit", "lie", "knock", "lean", "gaze") and nxt in ("at", "on", "in", "into", "down")
             else k + 1
         )
-        phrase, end = _phrase(words, start)
-        if not _names_thing(phrase):
+        if not strict and (start >= len(words) or words[start] not in _OBJECT_OPENERS):
             continue
+        phrase, end = _phrase(words, start)
+        if not _names_thing(phrase) or (not strict and phrase.category is None):
+            continue  # mid-sentence, only a noun of the vocabulary (*make a slight right* names none)
         return w, phrase, end
     return None, None, 0
 
