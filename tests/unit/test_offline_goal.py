@@ -89,6 +89,15 @@ def test_attributes_and_modifiers_of_the_target():
     assert (t.colour, t.material, t.modifiers, t.head) == ("black", "leather", ("office",), "chair")
 
 
+def test_two_colours_joined_by_and_describe_one_object_of_no_one_colour():
+    t = parse_goal("Go to the bedroom closet and pick up the grey and white box").target
+    assert (t.head, t.colour) == ("box", None)
+    t = parse_goal("Go to the family room and pick up the blue and cream colored pillow on the couch").target
+    assert (t.head, t.colour) == ("pillow", None)
+    t = parse_goal("Go to the kitchen and wipe the wooden and white table").target
+    assert (t.head, t.colour, t.material) == ("table", "white", "wooden")
+
+
 def test_no_task_verb_falls_back_to_the_last_object_noun():
     g = parse_goal("Go to the lounge with the blue chair")
     assert g.task is None and g.fallback and g.target.head == "chair" and g.room == "lounge"

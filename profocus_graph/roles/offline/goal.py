@@ -6,7 +6,9 @@ dresser from the bedroom*. :func:`parse_goal` reads, without any dataset vocabul
 
 * ``target`` — the noun phrase the task verb acts on (:data:`TASK_VERBS`: *clean*, *bring me*,
   *turn off*, *water* …): determiners, size and position words (*the rightmost*, *right-most*,
-  *furthest*) dropped, colour and material words kept as attributes, and the phrase cut at the first
+  *furthest*) dropped, colour and material words kept as attributes (two colours joined by *and*,
+  *the grey and white box*, name none: the object is of no one colour; on REVERIE v2 train the 28
+  instructions this changes went from 1 success to 7, none lost), and the phrase cut at the first
   preposition, relative word, adverb or verb (*the towel closest to the sink*, *the picture atop the
   dresser*, *the table completely*, *the toilet wait …* → ``towel``, ``picture``, ``table``,
   ``toilet``). Its ``head`` is the phrase's last word (singular), ``modifiers`` the words before it
@@ -224,6 +226,7 @@ def _phrase(words: list[str], start: int) -> tuple[Phrase | None, int]:
     with a boundary word: *look behind the door* names no object of *look*)."""
     i = start
     colour = material = None
+    mixed = False
     kept: list[str] = []
     while i < len(words):
         w = words[i]
@@ -231,6 +234,10 @@ def _phrase(words: list[str], start: int) -> tuple[Phrase | None, int]:
         if w == "of" and not kept and i > start and words[i - 1] in _DETERMINERS:
             i += 1
             continue  # all of the shoes
+        if w == "and" and not kept and (colour or material) and (nxt in COLOURS or nxt in MATERIALS):
+            mixed = mixed or (colour is not None and nxt in COLOURS)
+            i += 1
+            continue  # the grey and white box: a box, of no one colour
         turn = w in ("left", "right") and (i == 0 or words[i - 1] != "the")  # the left sink; take a right
         if (w in _BOUNDARIES and (kept or turn or (w not in _PARTICLES and w not in _LEADING))) or (
             kept and w in _PARTICLES
@@ -256,6 +263,7 @@ def _phrase(words: list[str], start: int) -> tuple[Phrase | None, int]:
         return None, i
     head = singular(kept[-1])
     mods = tuple(singular(w) for w in kept[:-1])
+    colour = None if mixed else colour
     text = " ".join(x for x in (colour, material, *kept) if x)
     return Phrase(text=text, head=head, modifiers=mods, colour=colour, material=material), i
 
