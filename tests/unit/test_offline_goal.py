@@ -98,6 +98,20 @@ def test_two_colours_joined_by_and_describe_one_object_of_no_one_colour():
     assert (t.head, t.colour, t.material) == ("table", "white", "wooden")
 
 
+def test_a_corner_position_is_not_the_object_and_a_frame_belongs_to_its_picture():
+    # *top left* / *far right* say where the object is: neither the object nor a turn
+    assert parse_goal("Go to the hallway and take the top right painting down").target.head == "painting"
+    assert parse_goal("Go to the lounge and look at the bottom left picture on the wall").target.head == "picture"
+    assert parse_goal("Go to the bathroom and clean the far left sink").target.head == "sink"
+    # a frame is a part: the picture it frames is looked for too
+    assert parse_goal("Go to the bathroom and remove the lower picture frame").whole.head == "picture"
+    # a position modifier is not the whole; the phrase after *of* / *to* is, when it names an object
+    assert parse_goal("Go to the bedroom and open the top drawer of the dresser").whole.head == "dresser"
+    assert parse_goal("Go to the bathroom on the first floor and open the lid to the toilet").whole.head == "toilet"
+    assert parse_goal("Go to the bathroom and clean the shelf in the bathroom").whole is None  # a room is no whole
+    assert parse_goal("Take a right at the top left of the stairs").task is None
+
+
 def test_no_task_verb_falls_back_to_the_last_object_noun():
     g = parse_goal("Go to the lounge with the blue chair")
     assert g.task is None and g.fallback and g.target.head == "chair" and g.room == "lounge"

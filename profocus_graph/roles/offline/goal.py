@@ -14,8 +14,12 @@ dresser from the bedroom*. :func:`parse_goal` reads, without any dataset vocabul
   ``toilet``). Its ``head`` is the phrase's last word (singular), ``modifiers`` the words before it
   (*toilet paper* → head ``paper``, modifier ``toilet``). A possessive (*the sink's stopper*) or a
   part word (:data:`PART_WORDS`: *the castors on the chair*, *the top row of shoes*, *the water in
-  the sink*) makes the object it belongs to the ``whole`` — the object to look for when the part
-  itself is not annotated;
+  the sink*, *the picture frame*, *the lid to the toilet*) makes the object it belongs to the
+  ``whole`` — the object to look for when the part itself is not annotated; the whole is never a
+  room nor a position word (*the top drawer of the dresser* → ``dresser``). A corner (*top*,
+  *bottom*, *far* … then *left* / *right*: *the top left picture*) is a position, neither the object
+  nor a turn. On REVERIE v2 train these three readings change 118 instructions: SR 22.0 → 28.0 %,
+  9 won, 2 lost; 54 R2R train goals change and walk the same;
 * ``references`` — the other objects the instruction names (*on the dresser*, *next to the toilet*):
   seeing them beside a candidate target makes it more likely the one meant;
 * ``room`` — the canonical room the target is in (the last room the instruction names before or
@@ -119,9 +123,12 @@ _BOUNDARIES = frozenset(
 PART_WORDS: frozenset[str] = frozenset(
     """row set pair pile stack top bottom side front back corner edge middle end piece handle
     knob castor leg seat surface lid stopper glass screen door drawer shelf arm base face content
-    item dust bulb button faucet tap water roll""".split()
+    item dust bulb button faucet tap water roll frame""".split()
 )
 """Nouns that name a part of another object (*the castors on the chair*): the whole is looked for too."""
+_CORNERS = frozenset("top bottom far upper lower middle center centre back front".split())
+"""Words that with *left* / *right* after them name a position (*the top left picture*, *the far
+right sink*), neither the object nor a turn."""
 _VERB_CUES = frozenset("and then please to kindly also now can could you i want need would like go".split())
 _NON_OBJECTS = frozenset(
     "way path room floor level area spot place thing things stuff left right turn sharp step few branch look seat".split()
@@ -238,7 +245,11 @@ def _phrase(words: list[str], start: int) -> tuple[Phrase | None, int]:
             mixed = mixed or (colour is not None and nxt in COLOURS)
             i += 1
             continue  # the grey and white box: a box, of no one colour
-        turn = w in ("left", "right") and (i == 0 or words[i - 1] != "the")  # the left sink; take a right
+        if w in _CORNERS and nxt in ("left", "right"):
+            i += 1
+            continue  # the top left picture: a position, not the object
+        # the left sink, the top left picture; take a right
+        turn = w in ("left", "right") and (i == 0 or (words[i - 1] != "the" and words[i - 1] not in _CORNERS))
         if (w in _BOUNDARIES and (kept or turn or (w not in _PARTICLES and w not in _LEADING))) or (
             kept and w in _PARTICLES
         ):
@@ -390,11 +401,13 @@ def _whole(words: list[str], target: Phrase, end: int) -> Phrase | None:
         return Phrase(text=w, head=w)
     if target.head not in PART_WORDS:
         return None
-    if target.modifiers:
-        m = target.modifiers[-1]
-        return Phrase(text=m, head=m, modifiers=target.modifiers[:-1])
-    if end < len(words) and words[end] in ("of", "on", "in", "from", "inside"):
+    mods = [m for m in target.modifiers if m not in _CORNERS]  # the top drawer of the dresser
+    if mods:
+        return Phrase(text=mods[-1], head=mods[-1], modifiers=tuple(mods[:-1]))
+    if end < len(words) and words[end] in ("of", "on", "in", "from", "inside", "to"):
         whole, _ = _phrase(words, end + 1)
+        if not _names_thing(whole) or (words[end] == "to" and whole.category is None):
+            return None  # never a room; after *to* a known noun (*the lid to the toilet*, not *the door to go*)
         return whole
     return None
 
