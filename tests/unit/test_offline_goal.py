@@ -112,6 +112,22 @@ def test_a_corner_position_is_not_the_object_and_a_frame_belongs_to_its_picture(
     assert parse_goal("Take a right at the top left of the stairs").task is None
 
 
+def test_there_is_introduces_the_object_of_an_instruction_without_a_task_verb():
+    g = parse_goal(
+        "In the laundryroom there is a picture on the countertop to the left of the washing machine Put it in the living room"
+    )
+    assert (g.target.head, g.task, g.fallback) == ("picture", None, True)
+    g = parse_goal("In the bedroom there are several pillows on the bed Select the one at the back right")
+    assert g.target.head == "pillow"
+    # a task verb still comes first
+    g = parse_goal("There is a chair in the office Please bring me the blue pillow on it")
+    assert (g.task, g.target.head) == ("bring", "pillow")
+    # mid-sentence, *bring me the …* acts on what follows *me*
+    g = parse_goal("Go to the living room and there is a couch with pillows plese bring me the small black pillow")
+    assert (g.task, g.target.head, g.target.colour) == ("bring", "pillow", "black")
+    assert parse_goal("Go to the family room and select the striped pillow").task == "select"
+
+
 def test_no_task_verb_falls_back_to_the_last_object_noun():
     g = parse_goal("Go to the lounge with the blue chair")
     assert g.task is None and g.fallback and g.target.head == "chair" and g.room == "lounge"

@@ -48,7 +48,12 @@ their goal and walk the same but one, with the same success; no instruction of t
 changes.
 
 An instruction with no task verb (*Go to the lounge with the blue chair*) has no ``target``, unless
-its last object noun of the hand-written vocabulary gives one (``fallback=True``).
+*there is / are* introduces an object (*… there is a picture on the countertop … Put it in the
+living room*) or its last object noun of the hand-written vocabulary gives one (``fallback=True``
+both). On REVERIE v2 train that reading, *bring me the …* mid-sentence and three more task verbs
+(*select*, *choose*, *pickup*) change 81 instructions: SR 19.8 → 25.9 %, 10 won, 5 lost; 23 R2R
+train goals change and walk the same; 91 bundled-world goals gain the colour or material of their
+*there is a white chair*, and its 200 REVERIE-style train episodes walk the same.
 
 :func:`name_match` says how well an annotation name (``office chair``, ``bath cabinet``,
 ``toilet paper``, ``bottle of soap``) is the target, in [0, 1] — see its docstring.
@@ -98,7 +103,7 @@ TASK_VERBS: frozenset[str] = frozenset(
     deliver return swap steady dim brighten repair unload load unpack pack unstack prop tilt
     lean flatten smooth spin cover uncover borrow slide replenish drain change gaze wipe level
     remake press scour rehang flick cut activate deactivate test paint reset answer unscrew
-    screw destroy erase iron unclog break feel""".split()
+    screw destroy erase iron unclog break feel select choose pickup""".split()
 )
 """Verbs that act on the target object (hand-written; *turn*, *switch* and *cut* count with on/off)."""
 
@@ -383,13 +388,25 @@ def _task_target_at(words: list[str], *, strict: bool) -> tuple[str | None, Phra
             if w in ("look", "sit", "lie", "knock", "lean", "gaze") and nxt in ("at", "on", "in", "into", "down")
             else k + 1
         )
-        if not strict and (start >= len(words) or words[start] not in _OBJECT_OPENERS):
+        opens = start + (start < len(words) and words[start] in ("me", "us"))  # bring me the …
+        if not strict and (opens >= len(words) or words[opens] not in _OBJECT_OPENERS):
             continue
         phrase, end = _phrase(words, start)
         if not _names_thing(phrase) or (not strict and phrase.category is None):
             continue  # mid-sentence, only a noun of the vocabulary (*make a slight right* names none)
         return w, phrase, end
     return None, None, 0
+
+
+def _introduced(words: list[str]) -> tuple[Phrase | None, int]:
+    """The object *there is / are* introduces (*… there is a picture on the countertop … Put it in
+    the living room*) and the index after it, for an instruction with no task verb."""
+    for k in range(len(words) - 2):
+        if words[k] == "there" and words[k + 1] in ("is", "are") and words[k + 2] in _DETERMINERS:
+            phrase, end = _phrase(words, k + 2)
+            if _names_thing(phrase) and phrase.category is not None:
+                return phrase, end
+    return None, 0
 
 
 def _whole(words: list[str], target: Phrase, end: int) -> Phrase | None:
@@ -436,6 +453,9 @@ def parse_goal(text: str) -> Goal:
     vertical = "up" if _VERTICAL_UP.search(low) else "down" if _VERTICAL_DOWN.search(low) else None
     verb, target, end = _task_target(words)
     fallback = False
+    if target is None:
+        target, end = _introduced(words)
+        fallback = target is not None
     if target is None:
         nouns = [(i, j, c) for i, j, c in find_nouns(words) if not is_room(c)]
         if nouns:
