@@ -411,7 +411,8 @@ def _introduced(words: list[str]) -> tuple[Phrase | None, int]:
 
 def _whole(words: list[str], target: Phrase, end: int) -> Phrase | None:
     """The object the target belongs to: a possessive (*the sink's stopper*), or for a part word the
-    word before it (*toilet lid*) or the phrase after *of / on / in* (*the top drawer of the dresser*)."""
+    word before it (*toilet lid*, but not a corner: *top drawer*) or the phrase after *of / on / in /
+    from / inside / to* (*the top drawer of the dresser*, *the lid to the toilet*), never a room."""
     poss = [w for w in target.text.split() if w.endswith("'s")]
     if poss:
         w = singular(poss[-1])
