@@ -371,8 +371,6 @@ def _task_target_at(words: list[str], *, strict: bool) -> tuple[str | None, Phra
         if w not in TASK_VERBS or (strict and not _verb_position(words, k)):
             continue
         nxt = words[k + 1] if k + 1 < len(words) else ""
-        if not strict and _verb_position(words, k):
-            continue  # the strict pass read it
         if w in ("turn", "switch", "cut") and nxt not in ("on", "off"):
             # *turn the sink on*: the particle after the object
             if nxt not in _DETERMINERS:
