@@ -192,9 +192,9 @@ def test_mid_sentence_only_a_determiner_and_a_known_noun_make_a_task():
     assert g.task is None and g.fallback and g.target.head == "plant"
     g = parse_goal("Go up the steps on your right. When you get the top turn right and stop.")
     assert g.task is None
-    # a clause start still comes first: the strict reading wins over a later mid-sentence verb
-    g = parse_goal("Go to the kitchen and wipe the counter where you clean the sink")
-    assert (g.task, g.target.head) == ("wipe", "counter")
+    # a clause start still comes first: a verb after *then* wins over an earlier mid-sentence one
+    g = parse_goal("Go to the bathroom that has the mirror water the plant then clean the sink")
+    assert (g.task, g.target.head) == ("clean", "sink")
 
 
 def test_checks_that_name_no_object_and_route_verbs_stay_routes():
