@@ -161,6 +161,31 @@ def test_search_query_looks_at_each_possible_target_once():
     assert ROLES["query"].invoke(inp.model_copy(update={"query_history": (asked,)})).query is None
 
 
+def test_search_query_asks_again_about_a_same_named_object_the_region_did_not_cover():
+    """Two clocks at one heading: a caption's, placed on the horizon, and the annotated one 26° up.
+    Both queries read the same; the first region (−25° to 25°) does not hold the second clock,
+    so it is asked about in a region of its own rather than skipped as already asked."""
+    caption = ViewObject(name="clock", heading=-121.5, elevation=0.0, distance=1.9)
+    annotated = ViewObject(name="clock", heading=-122.0, elevation=26.0, distance=1.9)
+    inp = OrchestratorInput(
+        instruction="Go to the kitchen and clean the clock.",
+        trajectory_caption="",
+        semantic_map=(),
+        objects=(caption, annotated),
+        candidates=(),
+        step=2,
+    )
+    first = ROLES["query"].invoke(inp)
+    assert first.query == "Is the clock at left 122° the clock? What is next to it?"
+    assert (first.region.elevation_from, first.region.elevation_to) == (-25.0, 25.0)
+    miss = QueryAnswer(query=first.query, region=first.region, answer="Nothing like that is described here.")
+    second = ROLES["query"].invoke(inp.model_copy(update={"query_history": (miss,)}))
+    assert second.query == first.query
+    assert second.region.elevation_from <= 26.0 <= second.region.elevation_to
+    seen = QueryAnswer(query=second.query, region=second.region, answer="I see a clock.", objects=(annotated,))
+    assert ROLES["query"].invoke(inp.model_copy(update={"query_history": (miss, seen)})).query is None
+
+
 def test_text_perceiver_answers_object_queries_from_the_annotations_only():
     inp = PerceiveInput(
         query="Is the bath cabinet at right 30° the cabinet? What is next to it?",

@@ -18,8 +18,12 @@ whose category is in the semantic map on an object whose attributes no answer ha
 from what is really inside the region, so a caption's passing mention of a sink is checked against
 the view before the agent stops for it.
 
-A query already in ``query_history`` — same text, or a region that already covered that object — is
-never asked again; with nothing left, ``query=None``.
+An object a query of this step already covered — its name in the query, its heading on the region's
+arc and its elevation in the region's range — is not asked about again; with nothing left,
+``query=None``. The same words are asked again for an object the region missed: a caption's *clock*
+is placed on the horizon at its sector's centre, and the annotated clock 26° up at the same heading
+falls outside the first region (on REVERIE v2 train, 1 of 3,000 searches won, none lost; evals/README,
+"After the third look: a query looks at the object it names").
 
 **Sufficiency** is the same test: sufficient when no query is left to ask or the cap
 ``max_queries`` is reached.
@@ -102,12 +106,16 @@ def _region(o: ViewObject, s: OfflineSettings) -> FocusRegion:
     )
 
 
-def _covered(o: ViewObject, history: tuple[QueryAnswer, ...]) -> bool:
+def _covered(o: ViewObject, query: str, history: tuple[QueryAnswer, ...]) -> bool:
+    """A query of ``history`` looked at ``o`` already (the same words, where it has no region)."""
     for qa in history:
+        if qa.region is None and qa.query == query:
+            return True
         if (
             qa.region is not None
             and o.name.lower() in qa.query.lower()
             and in_arc(o.heading, qa.region.heading_from, qa.region.width)
+            and qa.region.elevation_from <= o.elevation <= qa.region.elevation_to
         ):
             return True
     return False
@@ -119,7 +127,6 @@ def _nearest_first(o: ViewObject) -> tuple:
 
 def _route_query(inp: OrchestratorInput, sit: Situation) -> VisualQuery:
     s = sit.settings
-    asked = {qa.query for qa in inp.query_history}
     for lm in _pending(sit, inp.objects):
         if any(match(lm, o, s) >= s.match_confirmed for o in sit.evidence.objects):
             continue  # resolved: an answer already found it with the named attributes
@@ -127,7 +134,7 @@ def _route_query(inp: OrchestratorInput, sit: Situation) -> VisualQuery:
         found = sorted((o for o in inp.objects if match(plain, o, s) >= 1.0 and not o.attributes), key=_nearest_first)
         for o in found:
             q = f"What colour and material is the {o.name} at {where(o.heading)}?"
-            if q in asked or _covered(o, inp.query_history):
+            if _covered(o, q, inp.query_history):
                 continue
             reason = f"the instruction names the {lm.text}; is this it?"
             return VisualQuery(query=q, region=_region(o, s), reason=reason)
@@ -137,11 +144,10 @@ def _route_query(inp: OrchestratorInput, sit: Situation) -> VisualQuery:
 def _search_query(inp: OrchestratorInput, sit: Situation) -> VisualQuery:
     s, target = sit.settings, sit.goal.target
     assert target is not None
-    asked = {qa.query for qa in inp.query_history}
     found = sorted((o for o in inp.objects if target_match(sit.goal, o, s) >= s.match_related), key=_nearest_first)
     for o in found:
         q = f"Is the {o.name} at {where(o.heading)} the {target.text}? What is next to it?"
-        if q in asked or _covered(o, inp.query_history):
+        if _covered(o, q, inp.query_history):
             continue
         return VisualQuery(query=q, region=_region(o, s), reason=f"looking for the {target.text}; is this it?")
     return VisualQuery(query=None, reason=f"nothing in view may be the {target.text}")
