@@ -213,6 +213,24 @@ def test_a_search_prefers_no_heading_after_step_0_unless_told_to_keep_it():
     assert v["W0"] > v["W1"] > v["W2"]  # ahead, then aside, then behind (−w_back)
 
 
+def test_the_goal_room_named_all_round_is_not_known_to_be_another():
+    """Captions name a bathroom in four sectors and the bedroom in three: the agent stands where
+    both show, so it is not known to be out of the bedroom; named in two, the bedroom is another room."""
+    from profocus_graph.roles.offline.search import in_goal_room
+    from profocus_graph.roles.offline.situation import situation
+
+    bath = [ViewObject(name="bathroom", heading=h) for h in (-150.0, -100.0, -60.0, 10.0)]
+    bed = [ViewObject(name="bedroom", heading=h) for h in (60.0, 110.0, 160.0)]
+
+    def inside(goal: str, objects) -> bool | None:
+        return in_goal_room(situation(f"Go to the {goal} and clean the mirror.", objects, (), (), 2))
+
+    assert situation("Go to the bedroom and clean the mirror.", bath + bed, (), (), 2).evidence.room == "bathroom"
+    assert inside("bathroom", bath + bed) is True
+    assert inside("bedroom", bath + bed) is None
+    assert inside("bedroom", bath + bed[:2]) is False
+
+
 def test_a_search_heads_for_a_door_unless_it_knows_it_is_in_the_goal_room():
     s, door = DEFAULT, (ViewObject(name="door", heading=0.0, distance=2.0),)
     plain = _values(())

@@ -11,6 +11,14 @@ good: those perception reported this step when it answered any query (proactive 
 at the map's candidates and answers from what is really there), else — agents without perception
 — the map's own objects.
 
+**In the goal's room?** (:func:`in_goal_room`). Yes when the room the agent is read to be in (the
+environment's, else the caption room named in the most sectors, :func:`~.grounding.room_evidence`)
+is the goal's; unknown (None) when either room is unknown, or when captions name another room most
+but the goal's room in ``room_sectors`` sectors or more too: the agent stands where both show, in a
+doorway or a room the captioner calls by its neighbour's name (a bathroom named all round an
+office); no only when the goal's room is named in fewer. The answer gates a sighting's stop (see
+:mod:`.decider`) and the pull towards a door or back into the room below.
+
 **The value of a direction** (:func:`search_value`), from ``0.5`` up or down by (the
 ``w_search_*`` settings, cues within ``search_width`` degrees of the heading):
 
@@ -89,10 +97,18 @@ def room_matches(room: str, name: str, settings: OfflineSettings = DEFAULT) -> f
 
 
 def in_goal_room(sit: Situation) -> bool | None:
-    """The agent is in the goal's room (True / False), or None when either room is unknown."""
+    """The agent is in the goal's room (True / False), or None when either room is unknown or the
+    goal's room is named all round as well as another (see module doc)."""
     if sit.goal.room is None or sit.evidence.room is None:
         return None
-    return room_matches(sit.goal.room, sit.evidence.room, sit.settings) > 0
+    if room_matches(sit.goal.room, sit.evidence.room, sit.settings) > 0:
+        return True
+    sectors = {
+        int(((o.heading + 180.0) % 360.0) // 45.0)
+        for o in sit.evidence.objects
+        if room_matches(sit.goal.room, o.name, sit.settings) >= 1.0
+    }
+    return None if len(sectors) >= sit.settings.room_sectors else False
 
 
 def _that_way(objects: Iterable[ViewObject], heading: float, s: OfflineSettings) -> list[tuple[float, ViewObject]]:
