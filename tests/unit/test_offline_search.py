@@ -21,6 +21,8 @@ from profocus_graph.contracts import (
 from profocus_graph.roles.offline import DEFAULT, offline_roles
 from profocus_graph.roles.offline.decider import expected_moves
 from profocus_graph.roles.offline.instructions import parse_instruction
+from profocus_graph.roles.offline.search import in_goal_room
+from profocus_graph.roles.offline.situation import situation
 
 ROLES = offline_roles()
 # the room tiers on their own, without the length rule (tested on its own below)
@@ -216,9 +218,6 @@ def test_a_search_prefers_no_heading_after_step_0_unless_told_to_keep_it():
 def test_the_goal_room_named_all_round_is_not_known_to_be_another():
     """Captions name a bathroom in four sectors and the bedroom in three: the agent stands where
     both show, so it is not known to be out of the bedroom; named in two, the bedroom is another room."""
-    from profocus_graph.roles.offline.search import in_goal_room
-    from profocus_graph.roles.offline.situation import situation
-
     bath = [ViewObject(name="bathroom", heading=h) for h in (-150.0, -100.0, -60.0, 10.0)]
     bed = [ViewObject(name="bedroom", heading=h) for h in (60.0, 110.0, 160.0)]
 

@@ -55,6 +55,7 @@ __all__ = [
     "match",
     "evidence_of",
     "room_evidence",
+    "sector_of",
     "track_progress",
     "direction_fit",
     "landmark_in_direction",
@@ -138,6 +139,11 @@ def _with_answers(
     return tuple(out)
 
 
+def sector_of(heading: float) -> int:
+    """The one of the 8 sectors of 45° around the agent that ``heading`` (degrees, relative) falls in: 0 from −180° to −135°."""
+    return int(((heading + 180.0) % 360.0) // 45.0)
+
+
 def room_evidence(
     objects: Iterable[ViewObject], room: str | None = None, settings: OfflineSettings = DEFAULT
 ) -> str | None:
@@ -149,7 +155,7 @@ def room_evidence(
     for o in objects:
         cat = canonical(o.name)
         if cat is not None and is_room(cat):
-            sectors.setdefault(cat, set()).add(int(((o.heading + 180.0) % 360.0) // 45.0))
+            sectors.setdefault(cat, set()).add(sector_of(o.heading))
     best = sorted(((len(v), c) for c, v in sectors.items() if len(v) >= settings.room_sectors), reverse=True)
     if best:
         return best[0][1]
