@@ -80,7 +80,11 @@ def test_scanner_in_text_worlds_reports_annotations_and_caption_nouns():
         ("kitchen", 22.5, None),
         ("refrigerator", 22.5, None),
     ]
+    # a caption noun sits at its view's pitch: down −30°, middle level; an annotation keeps its own
+    assert [d.elevation for d in out.detections] == [0.0, -30.0, -30.0, 0.0, 0.0]
     assert rec.images == 0 and rec.pixels == 0
+    top = inp.model_copy(update={"annotations": (), "captions": ("from 0 to 45 degrees: top: stairs going up",)})
+    assert [(d.label, d.elevation) for d in ROLES["scanner"].call(top)[0].detections] == [("stairs", 30.0)]
 
 
 # --------------------------------------------------------------------------- orchestrator

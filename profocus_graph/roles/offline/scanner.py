@@ -5,8 +5,10 @@ never colour or material: a detector gives categories, attributes are what proac
 for, which keeps the w/o-PP ablation meaningful. Without an image (text worlds), it reports the
 annotations with their heading and distance, and the vocabulary nouns it finds in the view's
 captions. A caption noun is placed at the centre of the caption's sector (``from A to B degrees:``)
-and, when it comes from the ``down:`` caption (a view pitched 30° below the horizon, whose centre
-ray meets the floor about 2.6 m away from a 1.5 m camera), gets the distance ``down_distance``
+and at the pitch of the view its caption describes: NavGPT captions three views per sector,
+``down:`` −30°, ``middle:`` 0° and ``top:`` +30°, so stairs that a ``top:`` caption names are seen
+above the horizon, as an annotation's would be. A noun of the ``down:`` caption (whose centre ray
+meets the floor about 2.6 m away from a 1.5 m camera) gets the distance ``down_distance``
 (:class:`~.settings.OfflineSettings`); other caption nouns have an unknown distance. Annotations
 keep their elevation (stairs seen below the horizon lead down).
 """
@@ -26,6 +28,8 @@ from profocus_graph.roles.offline.vocabulary import find_nouns, tokens
 __all__ = ["OfflineScanner", "caption_detections", "DOWN_DISTANCE"]
 
 DOWN_DISTANCE = DEFAULT.down_distance
+_LEVELS = {"down": -30.0, "middle": 0.0, "top": 30.0}
+"""Elevation of a caption's view: NavGPT captions three views per sector, pitched 30° down, level and 30° up."""
 _RANGE = re.compile(r"^from (-?\d+(?:\.\d+)?) to (-?\d+(?:\.\d+)?) degrees(, summary)?:\s*(.*)$", re.S)
 
 
@@ -52,11 +56,12 @@ def caption_detections(
         for part in body.split("\n"):
             level, _, text = part.partition(":") if re.match(r"^\s*(down|middle|top)\s*:", part) else ("", "", part)
             distance = down_distance if level.strip() == "down" else None
+            elevation = _LEVELS.get(level.strip())
             for _, _, cat in find_nouns(tokens(text)):
                 key = (cat, heading, distance)
                 if key not in seen:
                     seen.add(key)
-                    out.append(Detection(label=cat, heading=heading, distance=distance))
+                    out.append(Detection(label=cat, heading=heading, elevation=elevation, distance=distance))
     return out
 
 
