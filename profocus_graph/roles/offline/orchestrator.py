@@ -20,10 +20,10 @@ the view before the agent stops for it.
 
 An object a query of this step already covered — its name in the query, its heading on the region's
 arc and its elevation in the region's range — is not asked about again; with nothing left,
-``query=None``. The same words are asked again for an object the region missed: a caption's *clock*
-is placed on the horizon at its sector's centre, and the annotated clock 26° up at the same heading
-falls outside the first region (on REVERIE v2 train, 1 of 3,000 searches won, none lost; evals/README,
-"After the third look: a query looks at the object it names").
+``query=None``. The same words are asked again for an object the region missed: two objects of one
+name at one heading but different heights read the same (a clock on the horizon and one 26° up; the
+first one's region ends at 25°; on REVERIE v2 train, 1 of 3,000 searches won, none lost;
+evals/README, "After the third look: a query looks at the object it names").
 
 **Sufficiency** is the same test: sufficient when no query is left to ask or the cap
 ``max_queries`` is reached.
