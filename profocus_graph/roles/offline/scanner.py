@@ -42,7 +42,7 @@ def caption_detections(
     captions: tuple[str, ...], heading_from: float, heading_to: float, *, down_distance: float = DOWN_DISTANCE
 ) -> list[Detection]:
     """Vocabulary nouns of caption lines, one detection per (noun, sector, level), deterministic order."""
-    seen: set[tuple[str, float, float | None]] = set()
+    seen: set[tuple[str, float, str]] = set()
     out: list[Detection] = []
     for line in captions:
         m = _RANGE.match(line.strip())
@@ -55,10 +55,11 @@ def caption_detections(
             heading, body = _sector_centre(heading_from, heading_to), line
         for part in body.split("\n"):
             level, _, text = part.partition(":") if re.match(r"^\s*(down|middle|top)\s*:", part) else ("", "", part)
-            distance = down_distance if level.strip() == "down" else None
-            elevation = _LEVELS.get(level.strip())
+            level = level.strip()
+            distance = down_distance if level == "down" else None
+            elevation = _LEVELS.get(level)
             for _, _, cat in find_nouns(tokens(text)):
-                key = (cat, heading, distance)
+                key = (cat, heading, level)  # the same noun in two views of a sector is two sightings
                 if key not in seen:
                     seen.add(key)
                     out.append(Detection(label=cat, heading=heading, elevation=elevation, distance=distance))
