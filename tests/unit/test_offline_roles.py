@@ -87,7 +87,10 @@ def test_scanner_in_text_worlds_reports_annotations_and_caption_nouns():
     assert [(d.label, d.elevation) for d in ROLES["scanner"].call(top)[0].detections] == [("stairs", 30.0)]
     # stairs named by the level and the upward view of one sector are two sightings, not one on the horizon
     both = inp.model_copy(
-        update={"annotations": (), "captions": ("from 0 to 45 degrees: middle: a hall with stairs\ntop: stairs going up",)}
+        update={
+            "annotations": (),
+            "captions": ("from 0 to 45 degrees: middle: a hall with stairs\ntop: stairs going up",),
+        }
     )
     got = [(d.label, d.elevation) for d in ROLES["scanner"].call(both)[0].detections]
     assert got == [("hallway", 0.0), ("stairs", 0.0), ("stairs", 30.0)]
