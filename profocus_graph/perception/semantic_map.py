@@ -425,7 +425,12 @@ def semantic_map_lines(
     show_box: bool = True,
 ) -> list[str]:
     """The text of C_t, one line per entry, in the entries' order; when entries exist and none has a
-    depth, :data:`NO_DEPTH_LINE` first and no distance on the object lines."""
+    depth, :data:`NO_DEPTH_LINE` first and no distance on the object lines.
+
+    A line that repeats an earlier one word for word is left out: without boxes, the sightings of
+    one noun at one heading and different heights (a text world's ``middle:`` and ``top:`` captions
+    of a sector) read the same, and the reader learns nothing from the second. The entries (the
+    step's objects) keep both."""
     entries = list(entries)
     no_depth = bool(entries) and all(e.depth is None for e in entries)
     lines = [
@@ -438,4 +443,5 @@ def semantic_map_lines(
         )
         for e in entries
     ]
+    lines = list(dict.fromkeys(lines))
     return [NO_DEPTH_LINE, *lines] if no_depth else lines

@@ -54,6 +54,15 @@ def test_with_some_depth_only_the_objects_without_one_say_unknown():
     assert lines == ["turn left 35 degrees, sofa at 2.4 meters", "turn right 60 degrees, lamp at unknown distance"]
 
 
+def test_a_line_that_repeats_an_earlier_one_word_for_word_is_written_once():
+    # a text world's middle: and top: captions of a sector both name the stairs: two entries, one text
+    level = MapEntry(label="stairs", heading=22.5, elevation=0.0, depth=None)
+    above = MapEntry(label="stairs", heading=22.5, elevation=30.0, depth=None)
+    sofa = MapEntry(label="sofa", heading=-40.0, elevation=0.0, depth=2.0)
+    lines = semantic_map_lines([sofa, level, above], show_box=False)
+    assert lines == ["turn left 40 degrees, sofa at 2.0 meters", "turn right 23 degrees, stairs at unknown distance"]
+
+
 def test_an_empty_map_has_no_header():
     assert semantic_map_lines([]) == []
 
