@@ -55,6 +55,7 @@ __all__ = [
     "match",
     "evidence_of",
     "room_evidence",
+    "room_sectors",
     "sector_of",
     "track_progress",
     "direction_fit",
@@ -144,6 +145,16 @@ def sector_of(heading: float) -> int:
     return int(((heading + 180.0) % 360.0) // 45.0)
 
 
+def room_sectors(objects: Iterable[ViewObject]) -> dict[str, set[int]]:
+    """The sectors (:func:`sector_of`) in which captions name each room (canonical)."""
+    sectors: dict[str, set[int]] = {}
+    for o in objects:
+        cat = canonical(o.name)
+        if cat is not None and is_room(cat):
+            sectors.setdefault(cat, set()).add(sector_of(o.heading))
+    return sectors
+
+
 def room_evidence(
     objects: Iterable[ViewObject], room: str | None = None, settings: OfflineSettings = DEFAULT
 ) -> str | None:
@@ -151,11 +162,7 @@ def room_evidence(
     if room:
         return canonical(room) or room.lower()
     objects = tuple(objects)
-    sectors: dict[str, set[int]] = {}
-    for o in objects:
-        cat = canonical(o.name)
-        if cat is not None and is_room(cat):
-            sectors.setdefault(cat, set()).add(sector_of(o.heading))
+    sectors = room_sectors(objects)
     best = sorted(((len(v), c) for c, v in sectors.items() if len(v) >= settings.room_sectors), reverse=True)
     if best:
         return best[0][1]

@@ -46,7 +46,7 @@ from collections.abc import Iterable
 from profocus_graph.contracts import ViewObject
 from profocus_graph.perception.geometry import wrap_deg
 from profocus_graph.roles.offline.goal import PART_WORDS, Goal, Phrase, name_match
-from profocus_graph.roles.offline.grounding import direction_fit, sector_of
+from profocus_graph.roles.offline.grounding import direction_fit, room_sectors
 from profocus_graph.roles.offline.settings import DEFAULT, OfflineSettings
 from profocus_graph.roles.offline.situation import Situation
 from profocus_graph.roles.offline.vocabulary import COLOURS, MATERIALS, RELATED, ROOM_OBJECTS, canonical
@@ -103,10 +103,8 @@ def in_goal_room(sit: Situation) -> bool | None:
         return None
     if room_matches(sit.goal.room, sit.evidence.room, sit.settings) > 0:
         return True
-    sectors = {
-        sector_of(o.heading) for o in sit.evidence.objects if room_matches(sit.goal.room, o.name, sit.settings) >= 1.0
-    }
-    return None if len(sectors) >= sit.settings.room_sectors else False
+    named = room_sectors(sit.evidence.objects).get(sit.goal.room, ())
+    return None if len(named) >= sit.settings.room_sectors else False
 
 
 def _that_way(objects: Iterable[ViewObject], heading: float, s: OfflineSettings) -> list[tuple[float, ViewObject]]:
