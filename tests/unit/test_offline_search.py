@@ -241,3 +241,15 @@ def test_a_search_heads_for_a_door_unless_it_knows_it_is_in_the_goal_room():
     known_only = offline_roles(DEFAULT.with_(search_leave_unknown=False))
     assert _values(door, roles=known_only)["W1"] == 0.5  # the old rule: only in a room known to be another
     assert _values(door, roles=known_only, room="kitchen")["W1"] - 0.5 == pytest.approx(s.w_search_leave)
+
+
+def test_a_search_goes_towards_a_room_its_goal_room_is_entered_from():
+    """No caption names the bathroom yet; one names a bedroom right: a bathroom is often off a
+    bedroom, so that way is worth a little more; a room no bathroom is entered from is not."""
+    s, plain = DEFAULT, _values(())
+    bed = _values((ViewObject(name="bedroom", heading=90.0),))
+    assert bed["W2"] - plain["W2"] == pytest.approx(s.w_search_next_room) and bed["W0"] == 0.5
+    assert _values((ViewObject(name="garage", heading=90.0),))["W2"] == 0.5
+    # the goal's room itself that way counts as the room, not as its neighbour
+    both = _values((ViewObject(name="bedroom", heading=90.0), ViewObject(name="bathroom", heading=90.0)))
+    assert both["W2"] - plain["W2"] == pytest.approx(s.w_search_room)

@@ -23,7 +23,9 @@ office); no only when the goal's room is named in fewer. The answer gates a sigh
 ``w_search_*`` settings, cues within ``search_width`` degrees of the heading):
 
 * the goal's room named that way by captions (``w_search_room`` · match), or furniture typical of it
-  that way (``w_search_room_object``);
+  that way (``w_search_room_object``); with neither, a room the goal's room is usually entered from
+  named that way (``w_search_next_room``, :data:`~.vocabulary.NEXT_ROOMS`: a bathroom off a bedroom
+  or a hall);
 * something that may be the target that way (``w_search_target`` · match, closer in angle better);
 * another object the instruction names that way (``w_search_reference``);
 * not known to be in the goal's room (in another, or in one no caption names,
@@ -49,7 +51,7 @@ from profocus_graph.roles.offline.goal import PART_WORDS, Goal, Phrase, name_mat
 from profocus_graph.roles.offline.grounding import direction_fit, room_sectors
 from profocus_graph.roles.offline.settings import DEFAULT, OfflineSettings
 from profocus_graph.roles.offline.situation import Situation
-from profocus_graph.roles.offline.vocabulary import COLOURS, MATERIALS, RELATED, ROOM_OBJECTS, canonical
+from profocus_graph.roles.offline.vocabulary import COLOURS, MATERIALS, NEXT_ROOMS, RELATED, ROOM_OBJECTS, canonical
 
 __all__ = ["target_match", "sightings", "search_value", "room_matches", "in_goal_room"]
 
@@ -131,6 +133,11 @@ def _room_terms(sit: Situation, near: list[tuple[float, ViewObject]]) -> tuple[f
     if furniture:
         v += s.w_search_room_object
         why.append(f"{room} furniture that way")
+    if named == 0 and not furniture:
+        nxt = [o.name for _, o in near if canonical(o.name) in NEXT_ROOMS.get(room, ())]
+        if nxt:
+            v += s.w_search_next_room
+            why.append(f"{nxt[0]} that way, next to a {room}")
     inside = in_goal_room(sit)
     if inside and named == 0 and not furniture:
         v -= s.w_search_stay

@@ -163,6 +163,9 @@ class OfflineSettings:
     """Towards a direction whose captions name the goal's room."""
     w_search_room_object: float = 0.12
     """Towards objects typical of the goal's room (a toilet for a bathroom)."""
+    w_search_next_room: float = 0.06
+    """Towards a room the goal's room is usually entered from (:data:`~.vocabulary.NEXT_ROOMS`),
+    when neither the goal's room nor its furniture is that way."""
     w_search_target: float = 0.3
     """Towards an object that may be the target (annotations or caption nouns)."""
     w_search_reference: float = 0.1

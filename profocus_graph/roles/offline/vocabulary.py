@@ -438,6 +438,32 @@ ROOM_OBJECTS: dict[str, tuple[str, ...]] = {
 }
 """Rooms an object category is typical of (hand-written), for telling a room from its furniture."""
 
+NEXT_ROOMS: dict[str, tuple[str, ...]] = {
+    "bathroom": ("bedroom", "hallway"),
+    "bedroom": ("hallway", "landing", "bathroom", "closet room"),
+    "closet room": ("bedroom",),
+    "nursery": ("hallway", "bedroom"),
+    "laundry room": ("kitchen", "hallway", "garage"),
+    "office": ("hallway", "library"),
+    "study": ("hallway", "library"),
+    "kitchen": ("dining room", "living room", "family room", "pantry"),
+    "pantry": ("kitchen",),
+    "dining room": ("kitchen", "living room"),
+    "living room": ("dining room", "kitchen", "entryway", "foyer"),
+    "family room": ("kitchen", "dining room"),
+    "lounge": ("dining room", "kitchen", "bar room"),
+    "entryway": ("living room", "hallway", "foyer"),
+    "foyer": ("living room", "hallway", "entryway"),
+    "balcony": ("bedroom", "living room"),
+    "patio": ("living room", "family room", "kitchen"),
+    "porch": ("entryway", "living room"),
+    "deck": ("living room", "family room", "kitchen"),
+    "sauna": ("spa", "bathroom"),
+    "spa": ("bathroom", "sauna"),
+}
+"""Rooms a room is usually entered from (hand-written: a bathroom off a bedroom or a hall, a
+dining room next to the kitchen), for searching towards a room no caption names yet."""
+
 ORDINALS = {"first": 1, "second": 2, "third": 3, "fourth": 4, "fifth": 5, "last": -1}
 
 _ALL: dict[str, str] = {**OBJECTS, **ROOMS}
