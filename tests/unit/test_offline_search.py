@@ -253,3 +253,6 @@ def test_a_search_goes_towards_a_room_its_goal_room_is_entered_from():
     # the goal's room itself that way counts as the room, not as its neighbour
     both = _values((ViewObject(name="bedroom", heading=90.0), ViewObject(name="bathroom", heading=90.0)))
     assert both["W2"] - plain["W2"] == pytest.approx(s.w_search_room)
+    # 0 turns the term off: the values of the roles before it
+    off = offline_roles(DEFAULT.with_(w_search_next_room=0.0))
+    assert _values((ViewObject(name="bedroom", heading=90.0),), roles=off)["W2"] == 0.5

@@ -133,7 +133,7 @@ def _room_terms(sit: Situation, near: list[tuple[float, ViewObject]]) -> tuple[f
     if furniture:
         v += s.w_search_room_object
         why.append(f"{room} furniture that way")
-    if named == 0 and not furniture:
+    if named == 0 and not furniture and s.w_search_next_room:
         nxt = [o.name for _, o in near if canonical(o.name) in NEXT_ROOMS.get(room, ())]
         if nxt:
             v += s.w_search_next_room
