@@ -165,7 +165,9 @@ class OfflineSettings:
     """Towards objects typical of the goal's room (a toilet for a bathroom)."""
     w_search_next_room: float = 0.06
     """Towards a room the goal's room is usually entered from (:data:`~.vocabulary.NEXT_ROOMS`),
-    when neither the goal's room nor its furniture is that way."""
+    when neither the goal's room nor its furniture is that way; 0: off. Chosen on REVERIE v2 train
+    (five seeds: 102 searches won, 70 lost); at issue 28's fourth held-out look it lost on REVERIE v1
+    val seen (14 won, 27 lost; evals/README, "Issue 28's fourth held-out look")."""
     w_search_target: float = 0.3
     """Towards an object that may be the target (annotations or caption nouns)."""
     w_search_reference: float = 0.1
