@@ -23,6 +23,7 @@ from profocus_graph.roles.offline.decider import expected_moves
 from profocus_graph.roles.offline.instructions import parse_instruction
 from profocus_graph.roles.offline.search import in_goal_room
 from profocus_graph.roles.offline.situation import situation
+from profocus_graph.roles.offline.vocabulary import NEXT_ROOMS, ROOMS
 
 ROLES = offline_roles()
 # the room tiers on their own, without the length rule (tested on its own below)
@@ -256,3 +257,13 @@ def test_a_search_goes_towards_a_room_its_goal_room_is_entered_from():
     # 0 turns the term off: the values of the roles before it
     off = offline_roles(DEFAULT.with_(w_search_next_room=0.0))
     assert _values((ViewObject(name="bedroom", heading=90.0),), roles=off)["W2"] == 0.5
+
+
+def test_next_rooms_names_only_rooms_the_vocabulary_knows():
+    """A misspelt room in the hand-written table would never match a caption: every key and every
+    neighbour is a canonical room category, and no room is its own neighbour."""
+    rooms = set(ROOMS.values())
+    for room, nxt in NEXT_ROOMS.items():
+        assert room in rooms, room
+        assert set(nxt) <= rooms, (room, set(nxt) - rooms)
+        assert room not in nxt, room

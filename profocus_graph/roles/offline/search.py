@@ -133,13 +133,14 @@ def _room_terms(sit: Situation, near: list[tuple[float, ViewObject]]) -> tuple[f
     if furniture:
         v += s.w_search_room_object
         why.append(f"{room} furniture that way")
-    if named == 0 and not furniture and s.w_search_next_room:
+    bare = named == 0 and not furniture  # nothing of the goal's room that way
+    if bare and s.w_search_next_room:
         nxt = [o.name for _, o in near if canonical(o.name) in NEXT_ROOMS.get(room, ())]
         if nxt:
             v += s.w_search_next_room
             why.append(f"{nxt[0]} that way, next to a {room}")
     inside = in_goal_room(sit)
-    if inside and named == 0 and not furniture:
+    if inside and bare:
         v -= s.w_search_stay
         why.append(f"leaves the {room}")
     # not known to be in it: the agent's room is another, or no caption names it

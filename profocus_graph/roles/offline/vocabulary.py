@@ -18,6 +18,7 @@ __all__ = [
     "MATERIALS",
     "RELATED",
     "ROOM_OBJECTS",
+    "NEXT_ROOMS",
     "ORDINALS",
     "canonical",
     "is_room",
