@@ -331,6 +331,9 @@ class DecideInput(_Frozen):
     """Feedback for a repair turn (e.g. the previous reply named a waypoint that is not a candidate)."""
     room: str | None = None
     """The room the environment says the agent is in now; None when it does not know."""
+    start_hops: int | None = None
+    """Fewest edges from the episode's start to here over the edges observed so far (at least the
+    true graph's count); None when not known."""
 
 
 class NavGPTInput(DecideInput):

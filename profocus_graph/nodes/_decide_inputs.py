@@ -69,6 +69,13 @@ def _current_context(state: ProFocusState) -> str:
     return "\n".join(lines)
 
 
+def _start_hops(state: ProFocusState) -> int | None:
+    trajectory = state.get("trajectory") or []
+    if not trajectory:
+        return None
+    return KnownGraph.from_edges(state.get("known_edges") or []).hops(trajectory[0], state["viewpoint"])
+
+
 def _base(state: ProFocusState, ctx: Context) -> dict[str, Any]:
     return {
         "instruction": state["instruction"],
@@ -78,6 +85,7 @@ def _base(state: ProFocusState, ctx: Context) -> dict[str, Any]:
         "trajectory": history_of(state),
         "objects": objects_of(state),
         "answers": answers_of(state),
+        "start_hops": _start_hops(state),
     }
 
 

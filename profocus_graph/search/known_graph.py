@@ -87,6 +87,27 @@ class KnownGraph:
         """Every edge once as ``[a, b, metres]`` with ``a < b``, sorted: plain data for state."""
         return sorted([a, b, w] for a, nbrs in self._adj.items() for b, w in nbrs.items() if a < b)
 
+    def hops(self, a: str, b: str) -> int | None:
+        """Fewest observed edges from ``a`` to ``b`` (breadth first); None when no observed path joins them.
+
+        An upper bound of the true graph's count: the true graph may join them by edges not yet observed.
+        """
+        if a == b:
+            return 0
+        frontier, seen, n = [a], {a}, 0
+        while frontier:
+            n += 1
+            nxt = []
+            for v in frontier:
+                for u in self._adj.get(v, {}):
+                    if u == b:
+                        return n
+                    if u not in seen:
+                        seen.add(u)
+                        nxt.append(u)
+            frontier = nxt
+        return None
+
     def distances_from(self, source: str) -> Mapping[str, float]:
         """Shortest metres from ``source`` to every node reachable over observed edges.
 

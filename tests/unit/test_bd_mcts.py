@@ -394,3 +394,10 @@ def test_known_graph_path_breaks_ties_by_observation_order():
     assert g.path("a", "d") == ("a", "b", "d")
     h = KnownGraph.from_edges([["a", "c", 1.0], ["a", "b", 1.0], ["c", "d", 1.0], ["b", "d", 1.0]])
     assert h.path("a", "d") == ("a", "c", "d")
+
+
+def test_known_graph_counts_the_fewest_observed_edges():
+    graph = KnownGraph.from_edges([["s", "a", 9.0], ["a", "g", 9.0], ["s", "b", 1.0], ["b", "c", 1.0], ["c", "g", 1.0]])
+    assert graph.hops("s", "g") == 2  # the fewest edges, not the shortest metres (3 edges, 3 m)
+    assert graph.hops("s", "s") == 0 and graph.hops("s", "c") == 2
+    assert graph.hops("s", "elsewhere") is None

@@ -50,6 +50,29 @@ def test_without_bd_mcts_every_discovered_unvisited_waypoint_is_offered_in_label
     assert by["W10"].distance == 3.0 and not by["W10"].adjacent and by["W10"].path == ("W0", "W10")
     assert by["W2"].heading == -30.0 and by["W2"].semantic_value == 0.2 and by["W2"].path == ("W0", "W1", "W2")
     assert all(c.score is None and c.path_value is None for c in cands)  # nothing from the search
+    assert prep.input.start_hops is None  # no trajectory in this state: the start is not known
+
+
+def test_the_decision_is_told_how_many_observed_edges_lie_between_the_start_and_here():
+    state = {
+        "instr_id": "ep",
+        "instruction": "go",
+        "step": 2,
+        "viewpoint": "b",
+        "visited": ["c", "a", "b"],
+        "trajectory": ["c", "a", "b"],
+        "labels": {"a": "W1", "b": "W2", "c": "W0", "d": "W3"},
+        # c-a-b is two edges; the 9 m edge c-b was seen too, and is the fewest edges
+        "known_edges": [["a", "b", 2.0], ["a", "c", 1.0], ["b", "c", 9.0], ["b", "d", 2.0]],
+        "candidates": [{"waypoint": "d", "label": "W3", "heading": 0.0, "distance": 2.0, "elevation": 0.0}],
+        "tree": {"root": "c", "nodes": []},
+        "top_k": [],
+    }
+    prep = asyncio.run(prepare(state, Context(reasoning="all-candidates"), InMemoryStore()))
+    assert prep.input.start_hops == 1
+    state["known_edges"] = state["known_edges"][:2] + state["known_edges"][3:]
+    prep = asyncio.run(prepare(state, Context(reasoning="all-candidates"), InMemoryStore()))
+    assert prep.input.start_hops == 2
 
 
 def test_no_decision_prompt_cites_the_wrong_equation():

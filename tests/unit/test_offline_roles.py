@@ -290,9 +290,12 @@ def test_describer_measures_on_a_downscaled_panorama_so_small_objects_lose_colou
 
 
 # --------------------------------------------------------------------------- decider
-def _decide(instruction, candidates, *, step=2, objects=(), trajectory=None, key="decider", max_steps=15):
+def _decide(
+    instruction, candidates, *, step=2, objects=(), trajectory=None, key="decider", max_steps=15, start_hops=None
+):
     traj = trajectory if trajectory is not None else tuple(_step(i) for i in range(step))
     inp = DecideInput(
+        start_hops=start_hops,
         instruction=instruction,
         trajectory_caption="",
         current_context="",
@@ -356,6 +359,33 @@ def test_a_last_clause_without_a_landmark_stops_only_after_most_of_the_route():
 def test_decider_stops_when_the_route_has_run_long():
     d = _decide("Walk forward to the sofa.", [_dc("W9", 0.0, 0.9, 0.9)], step=6)
     assert d.action == "stop" and "expected" in d.reason
+
+
+def test_no_stop_nearer_the_start_than_a_path_is_long_but_at_the_step_cap():
+    # R2R / REVERIE paths are 4-6 edges: two observed edges from the start is not the goal yet
+    sofa = (ViewObject(name="sofa", heading=20.0, distance=1.5),)
+    text, cands = "Walk forward and stop at the sofa.", [_dc("W5", 0.0, 0.6, 0.6)]
+    assert _decide(text, cands, step=4, objects=sofa, start_hops=3).action == "stop"
+    held = _decide(text, cands, step=4, objects=sofa, start_hops=2)
+    assert (held.action, held.waypoint) == ("move", "W5")
+    assert _decide(text, cands, step=4, objects=sofa, start_hops=None).action == "stop"  # not known: no rule
+    assert _decide(text, cands, step=14, objects=sofa, start_hops=1).action == "stop"  # the step cap
+    # a target confirmed with all its attributes is not a guess from the route's length: it stops anyway
+    red = (ViewObject(name="sofa", heading=20.0, distance=1.5, attributes=("red",)),)
+    confirmed = _decide("Walk forward and stop at the red sofa.", cands, step=4, objects=red, start_hops=1)
+    assert confirmed.action == "stop" and "attributes confirmed" in confirmed.reason
+    off = offline_roles(stop_min_hops=None)["decider"]
+    inp = DecideInput(
+        instruction=text,
+        trajectory_caption="",
+        current_context="",
+        candidates=tuple(cands),
+        step=4,
+        trajectory=tuple(_step(i) for i in range(4)),
+        objects=sofa,
+        start_hops=1,
+    )
+    assert off.call(inp)[0].action == "stop"
 
 
 def test_decider_prefers_going_on_from_here_over_backtracking():

@@ -33,6 +33,13 @@ For a route:
 3. the route has run long: ``moves ≥ expected_moves + overrun`` (:func:`expected_moves`), or the
    step cap is one move away.
 
+Neither a route nor a search stops fewer than ``stop_min_hops`` edges from the start, counted over
+the edges observed (``DecideInput.start_hops``), unless the step cap is one move away or a route's
+target is confirmed with all its attributes (rule 0, which reads no length either): it walks on
+instead. R2R and REVERIE paths are 4–6 edges long; on R2R train (seed 3), the 190 routes that
+stopped one or two observed edges from the start succeeded 13 times, on REVERIE v2 train 4 of 148
+searches (evals/README, "A stop at least three edges from the start").
+
 **Move**: each candidate gets a ranking value.
 
 * An adjacent candidate discovered at this waypoint (its search-tree parent is not a waypoint of
@@ -116,20 +123,27 @@ def _approach(target, sit: Situation, candidates: Sequence[DecisionCandidate]) -
     return best
 
 
+def _far_enough(inp: DecideInput, settings: OfflineSettings) -> bool:
+    """At least ``stop_min_hops`` observed edges from the start (or the count is not known)."""
+    least = settings.stop_min_hops
+    return not least or inp.start_hops is None or inp.start_hops >= least
+
+
 def _search_stop(inp: DecideInput, sit: Situation) -> Decision | None:
     s = sit.settings
     seen = sightings(sit)
     expected = expected_moves(sit.parsed.expected_moves, s)
     long_enough = not s.search_min_length or inp.step >= s.min_fraction * expected
     late = expected + s.overrun if s.search_room_confirm is None else s.search_room_confirm
-    if seen and long_enough and inp.step >= s.search_early_moves:
+    far = _far_enough(inp, s)
+    if seen and long_enough and far and inp.step >= s.search_early_moves:
         m, o = seen[0]
         room = in_goal_room(sit)
         # early, only in the goal's room; then anywhere but another room; late, anywhere
         if room or (room is None and inp.step >= s.search_min_moves) or inp.step >= late:
             where = f" in the {sit.evidence.room}" if sit.evidence.room else ""
             return Decision(action="stop", reason=f"the {o.name} is in sight{where} (match {m:.2f})")
-    if inp.step >= s.search_budget or inp.step >= inp.max_steps - 1:
+    if (inp.step >= s.search_budget and far) or inp.step >= inp.max_steps - 1:
         return Decision(action="stop", reason=f"{inp.step} moves made searching; the target was not found")
     return None
 
@@ -174,21 +188,22 @@ def _route_stop(inp: DecideInput, sit: Situation, best: float) -> Decision | Non
             reason = f"the {target.text} is close; {closer.label} is closer to it"
             return Decision(action="move", waypoint=closer.label, reason=reason)
         return Decision(action="stop", reason=f"the {target.text} is here, attributes confirmed")
+    far = _far_enough(inp, s)  # else too near the start for the end of a route
     if progress.in_final or progress.exhausted:
         more = _stairs_left(sit, inp.candidates) if inp.step < expected + s.overrun else None
         if more is not None:
             return Decision(action="move", waypoint=more.label, reason=f"the stairs go on {_stairs_goal(sit.parsed)}")
-        if target is None and inp.step >= s.min_fraction * expected:
+        if target is None and far and inp.step >= s.min_fraction * expected:
             return Decision(action="stop", reason="the last clause is reached and it names no landmark")
         reached = target_reached(target, ev, s) if target is not None else 0.0
         room = target_room(parsed)
         if room is not None and not in_room(room, ev):
             reached = 0.0  # the right object in the wrong room
-        if reached >= s.match_plausible and inp.step >= s.min_fraction * expected:
+        if reached >= s.match_plausible and far and inp.step >= s.min_fraction * expected:
             return Decision(action="stop", reason=f"the {target.text} is here (match {reached:.2f})")
-    if progress.exhausted and best < s.promising and inp.step >= s.min_fraction * expected:
+    if progress.exhausted and best < s.promising and far and inp.step >= s.min_fraction * expected:
         return Decision(action="stop", reason="every clause is done and no candidate is promising")
-    if inp.step >= expected + s.overrun or inp.step >= inp.max_steps - 1:
+    if (inp.step >= expected + s.overrun and far) or inp.step >= inp.max_steps - 1:
         return Decision(action="stop", reason=f"{inp.step} moves made, {expected:.1f} expected")
     return None
 

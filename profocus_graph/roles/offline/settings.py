@@ -218,6 +218,13 @@ class OfflineSettings:
     """Further penalty per metre to a distant candidate."""
     score_weight: float = 0.2
     """Weight of the BD-MCTS score added to a candidate's value (ProFocus style)."""
+    stop_min_hops: int | None = 3
+    """No stop (of a route or a search) fewer than this many edges from the start over the edges
+    observed (:attr:`~profocus_graph.contracts.DecideInput.start_hops`), but at the step cap or at a
+    target confirmed with all its attributes: R2R and REVERIE paths are 4–6 edges long (R2R train
+    4,667 of 4,675, REVERIE v2 train 4,005 of 4,071), and 3 m around a goal reaches about one edge
+    back. Chosen on train (evals/README, "After the fourth look: a stop at least three edges from the
+    start"); it costs the bundled world's searches 2 of 200. None or 0: no such rule."""
     min_fraction: float = 0.8
     """Stop at a reached target only after this share of the expected moves (a search at a
     sighting too, with :attr:`search_min_length`)."""
@@ -256,6 +263,7 @@ class OfflineSettings:
         checks = {
             "margin": self.margin >= 0,
             "overrun": self.overrun >= 0,
+            "stop_min_hops": self.stop_min_hops is None or self.stop_min_hops >= 0,
             "describe_max_pixels": self.describe_max_pixels >= 1,
             "reached": self.reached > 0,
             "value_ceiling": 0.0 <= self.value_floor < self.value_ceiling <= 1.0,
