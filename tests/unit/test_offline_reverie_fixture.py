@@ -91,9 +91,11 @@ def world(tmp_path):
 
 
 def _run(world, episode):
-    # the toy house's goals are two moves from the start, nearer than the length rule waits for:
-    # these tests are about where the search goes and what it stops for
-    agent = make_agent("profocus", roles=offline_roles(search_min_length=False, search_min_moves=2))
+    # the toy house's goals are two moves (two edges) from the start, nearer than the length rules
+    # and the benchmarks' 4-6-edge paths (stop_min_hops) wait for: these tests are about where the
+    # search goes and what it stops for
+    roles = offline_roles(search_min_length=False, search_min_moves=2, stop_min_hops=None)
+    agent = make_agent("profocus", roles=roles)
     return asyncio.run(run_episode(world, agent, episode))
 
 
