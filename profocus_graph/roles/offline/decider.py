@@ -37,8 +37,8 @@ Neither a route nor a search stops fewer than ``stop_min_hops`` edges from the s
 the edges observed (``DecideInput.start_hops``), unless the step cap is one move away or a route's
 target is confirmed with all its attributes (rule 0, which reads no length either): it walks on
 instead. R2R and REVERIE paths are 4–6 edges long; on R2R train (seed 3), the 190 routes that
-stopped one or two observed edges from the start succeeded 13 times, on REVERIE v2 train 4 of 148
-searches (evals/README, "After the fourth look: a stop at least three edges from the start").
+stopped one or two observed edges from the start succeeded 13 times; on REVERIE v2 train, 4 of the
+93 searches that stopped at a sighting there (evals/README, "After the fourth look: a stop at least three edges from the start").
 
 **Move**: each candidate gets a ranking value.
 
