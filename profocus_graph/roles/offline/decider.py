@@ -38,7 +38,8 @@ the edges observed (``DecideInput.start_hops``), unless the step cap is one move
 target is confirmed with all its attributes (rule 0, which reads no length either): it walks on
 instead. R2R and REVERIE paths are 4–6 edges long; on R2R train (seed 3), the 190 routes that
 stopped one or two observed edges from the start succeeded 13 times; on REVERIE v2 train, 4 of the
-93 searches that stopped at a sighting there (evals/README, "After the fourth look: a stop at least three edges from the start").
+93 searches that stopped at a sighting there (evals/README, "After the fourth look: a stop at least
+three edges from the start").
 
 **Move**: each candidate gets a ranking value.
 
