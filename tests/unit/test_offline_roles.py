@@ -362,12 +362,16 @@ def test_decider_stops_when_the_route_has_run_long():
 
 
 def test_no_stop_nearer_the_start_than_a_path_is_long_but_at_the_step_cap():
-    # R2R / REVERIE paths are 4-6 edges: two observed edges from the start is not the goal yet
+    # R2R / REVERIE paths are at least 4 edges: three observed edges from the start is not the goal yet
     sofa = (ViewObject(name="sofa", heading=20.0, distance=1.5),)
     text, cands = "Walk forward and stop at the sofa.", [_dc("W5", 0.0, 0.6, 0.6)]
-    assert _decide(text, cands, step=4, objects=sofa, start_hops=3).action == "stop"
-    held = _decide(text, cands, step=4, objects=sofa, start_hops=2)
+    assert _decide(text, cands, step=4, objects=sofa, start_hops=4).action == "stop"
+    held = _decide(text, cands, step=4, objects=sofa, start_hops=3)
     assert (held.action, held.waypoint) == ("move", "W5")
+    # a route that has run long (no target in sight) walks on too
+    long = _decide("Walk forward to the sofa.", [_dc("W9", 0.0, 0.9, 0.9)], step=6, start_hops=3)
+    assert (long.action, long.waypoint) == ("move", "W9")
+    assert "expected" in _decide("Walk forward to the sofa.", [_dc("W9", 0.0, 0.9, 0.9)], step=6, start_hops=4).reason
     assert _decide(text, cands, step=4, objects=sofa, start_hops=None).action == "stop"  # not known: no rule
     assert _decide(text, cands, step=14, objects=sofa, start_hops=1).action == "stop"  # the step cap
     # a target confirmed with all its attributes is not a guess from the route's length: it stops anyway

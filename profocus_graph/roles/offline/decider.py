@@ -33,13 +33,15 @@ For a route:
 3. the route has run long: ``moves ≥ expected_moves + overrun`` (:func:`expected_moves`), or the
    step cap is one move away.
 
-Neither a route nor a search stops fewer than ``stop_min_hops`` edges from the start, counted over
-the edges observed (``DecideInput.start_hops``), unless the step cap is one move away or a route's
-target is confirmed with all its attributes (rule 0, which reads no length either): it walks on
-instead. R2R and REVERIE paths are 4–6 edges long; on R2R train (seed 3), the 190 routes that
-stopped one or two observed edges from the start succeeded 13 times; on REVERIE v2 train, 4 of the
-93 searches that stopped at a sighting there (evals/README, "After the fourth look: a stop at least
-three edges from the start").
+Neither a route nor a search stops fewer than ``stop_min_hops`` (4) edges from the start, counted
+over the edges observed (``DecideInput.start_hops``), unless the step cap is one move away or a
+route's target is confirmed with all its attributes (rule 0, which reads no length either): it walks
+on instead. No R2R or REVERIE path is shorter than 4 edges but a handful (3 edges: R2R train 8 of
+4,675, REVERIE v2 train 15 of 4,071). On R2R train (3 seeds), the routes stopped by a rule one or two
+observed edges from the start succeeded 26 times in 273, three edges out 185 in 548, four out 286
+in 534; REVERIE v2 searches that stopped at a sighting three edges out 127 in 461, four out 346 in 580
+(evals/README, "After the fourth look: a stop at least three edges from the start" and "After the
+fifth look: no stop nearer the start than the shortest path").
 
 **Move**: each candidate gets a ranking value.
 

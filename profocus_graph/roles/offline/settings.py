@@ -218,13 +218,16 @@ class OfflineSettings:
     """Further penalty per metre to a distant candidate."""
     score_weight: float = 0.2
     """Weight of the BD-MCTS score added to a candidate's value (ProFocus style)."""
-    stop_min_hops: int | None = 3
+    stop_min_hops: int | None = 4
     """No stop (of a route or a search) fewer than this many edges from the start over the edges
     observed (:attr:`~profocus_graph.contracts.DecideInput.start_hops`), but at the step cap or at a
-    target confirmed with all its attributes: R2R and REVERIE paths are 4–6 edges long (R2R train
-    4,667 of 4,675, REVERIE v2 train 4,005 of 4,071), and 3 m around a goal reaches about one edge
-    back. Chosen on train (evals/README, "After the fourth look: a stop at least three edges from the
-    start"); it costs the bundled world's searches 2 of 200. None or 0: no such rule."""
+    target confirmed with all its attributes: no R2R or REVERIE path is shorter than 4 edges but a
+    handful (R2R train 8 of 4,675 are 3 edges, the rest 4–6; REVERIE v2 train 15 of 4,071 are 3).
+    3 (one edge short of the shortest path, within 3 m of its goal) was kept first, but on train
+    stops three observed edges out succeeded far less often than four out (R2R by a stop rule 34 %
+    against 54 %, by running long 13 % against 29 %; REVERIE v2 at a sighting 28 % against 60 %), and
+    walking on from three did better: 4 replaced it (evals/README, "After the fifth look: no stop
+    nearer the start than the shortest path"). None or 0: no such rule."""
     min_fraction: float = 0.8
     """Stop at a reached target only after this share of the expected moves (a search at a
     sighting too, with :attr:`search_min_length`)."""
