@@ -227,7 +227,8 @@ class OfflineSettings:
     stops three observed edges out succeeded far less often than four out (R2R by a stop rule 34 %
     against 54 %, by running long 13 % against 29 %; REVERIE v2 at a sighting 28 % against 60 %), and
     walking on from three did better: 4 replaced it (evals/README, "After the fifth look: no stop
-    nearer the start than the shortest path"). None or 0: no such rule."""
+    nearer the start than the shortest path"). Held out (the sixth look) it gained R2R 3.3 points of
+    SR and cost REVERIE 2.0; 3 gives the fifth look's roles. None or 0: no such rule."""
     min_fraction: float = 0.8
     """Stop at a reached target only after this share of the expected moves (a search at a
     sighting too, with :attr:`search_min_length`)."""
