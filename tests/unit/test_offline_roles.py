@@ -291,10 +291,21 @@ def test_describer_measures_on_a_downscaled_panorama_so_small_objects_lose_colou
 
 # --------------------------------------------------------------------------- decider
 def _decide(
-    instruction, candidates, *, step=2, objects=(), trajectory=None, key="decider", max_steps=15, start_hops=None
+    instruction,
+    candidates,
+    *,
+    step=2,
+    objects=(),
+    trajectory=None,
+    key="decider",
+    max_steps=15,
+    start_hops=None,
+    room=None,
+    roles=ROLES,
 ):
     traj = trajectory if trajectory is not None else tuple(_step(i) for i in range(step))
     inp = DecideInput(
+        room=room,
         start_hops=start_hops,
         instruction=instruction,
         trajectory_caption="",
@@ -305,7 +316,7 @@ def _decide(
         trajectory=traj,
         objects=tuple(objects),
     )
-    out, rec = ROLES[key].call(inp)
+    out, rec = roles[key].call(inp)
     assert (rec.role, rec.call, rec.model) == ("decider", "decide", "offline")
     return out
 
@@ -502,6 +513,26 @@ def test_decider_wants_the_target_in_the_room_the_instruction_names():
         instruction, [_dc("W5", 0.0, 0.5, 0.5)], step=4, objects=sink + _rooms("bathroom", -135, -45, 45)
     )
     assert in_bathroom.action == "stop"
+
+
+def test_a_route_waits_for_the_target_room_only_when_the_environment_names_rooms():
+    """A caption room does not hold back a route's stop at its target; the environment's room does."""
+    from profocus_graph.roles.offline.situation import situation
+
+    sink = (ViewObject(name="sink", heading=10.0, distance=1.5),)
+    route = "Walk down the hall and turn left. Enter the bathroom and stop at the sink."
+    kitchen = sink + _rooms("kitchen", -135, -45, 45)  # captions read the room as a kitchen
+    go = [_dc("W5", 0.0, 0.5, 0.5)]
+    assert situation(route, kitchen, (), (), 5).search is False  # a route, not an object search
+    assert situation(route, kitchen, (), (), 5).evidence.room == "kitchen"
+    d = _decide(route, go, step=5, objects=kitchen)
+    assert d.action == "stop" and "the sink is here" in d.reason
+    assert _decide(route, go, step=5, objects=kitchen, room="kitchen").action == "move"
+    assert _decide(route, go, step=5, objects=kitchen, room="bathroom").action == "stop"
+    # caption_room_veto: the captions' room holds the stop back too (the roles before 2026-12-22)
+    veto = offline_roles(caption_room_veto=True)
+    assert _decide(route, go, step=5, objects=kitchen, roles=veto).action == "move"
+    assert _decide(route, go, step=5, objects=sink + _rooms("bathroom", -135, -45, 45), roles=veto).action == "stop"
 
 
 def test_decider_discounts_a_neighbour_it_already_passed_over():

@@ -27,7 +27,9 @@ For a route:
    (descends) any more, else the agent steps on to the one most ahead — and the stop target is
    reached — an object matching it at least ``match_plausible``
    within ``reached`` metres, or the agent in the target room — and, when the instruction puts the
-   target in a room (*go to the bathroom and clean the sink*), the agent in that room;
+   target in a room (*go to the bathroom and clean the sink*), the agent in that room — when the
+   environment names the room the agent is in; a room read from captions does not hold the stop
+   back (``caption_room_veto``);
 2. every clause is spent and no candidate is promising (best value below ``promising``; 0 by
    default, i.e. off), after ``min_fraction`` of the expected moves;
 3. the route has run long: ``moves ≥ expected_moves + overrun`` (:func:`expected_moves`), or the
@@ -84,7 +86,7 @@ from profocus_graph.roles.offline.instructions import ParsedInstruction
 from profocus_graph.roles.offline.search import in_goal_room, sightings
 from profocus_graph.roles.offline.semantic_value import waypoint_value
 from profocus_graph.roles.offline.settings import DEFAULT, OfflineSettings
-from profocus_graph.roles.offline.situation import Situation, situation
+from profocus_graph.roles.offline.situation import Situation, current_room, situation
 
 __all__ = ["OfflineDecider", "decide", "should_stop", "rank_candidates", "expected_moves", "STYLES"]
 
@@ -200,8 +202,9 @@ def _route_stop(inp: DecideInput, sit: Situation, best: float) -> Decision | Non
             return Decision(action="stop", reason="the last clause is reached and it names no landmark")
         reached = target_reached(target, ev, s) if target is not None else 0.0
         room = target_room(parsed)
-        if room is not None and not in_room(room, ev):
-            reached = 0.0  # the right object in the wrong room
+        told = current_room(inp.room, inp.trajectory, inp.step) is not None or s.caption_room_veto
+        if room is not None and told and not in_room(room, ev):
+            reached = 0.0  # the right object in the wrong room (as the environment names rooms)
         if reached >= s.match_plausible and far and inp.step >= s.min_fraction * expected:
             return Decision(action="stop", reason=f"the {target.text} is here (match {reached:.2f})")
     if progress.exhausted and best < s.promising and far and inp.step >= s.min_fraction * expected:

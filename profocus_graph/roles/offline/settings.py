@@ -218,6 +218,15 @@ class OfflineSettings:
     """Further penalty per metre to a distant candidate."""
     score_weight: float = 0.2
     """Weight of the BD-MCTS score added to a candidate's value (ProFocus style)."""
+    caption_room_veto: bool = False
+    """A route's stop at a reached target waits for the agent to be in the room the instruction puts
+    the target in (:func:`~.grounding.target_room`) only when the environment names the room the
+    agent is in; True: a room read from captions (:func:`~.grounding.room_evidence`) holds the stop
+    back too (the sixth look's roles). The room test came with the first roles and was never
+    measured; on R2R train (stable 1,000, seeds 3 / 1 / 2) the caption room held back 66–69 stops a
+    seed at a target within reach, and without it SR went 38.7 / 36.9 / 38.8 → 39.1 / 37.5 / 39.4
+    (22 won, 6 lost; evals/README, "After the sixth look: a caption room does not hold back a
+    route's stop")."""
     stop_min_hops: int | None = 4
     """No stop (of a route or a search) fewer than this many edges from the start over the edges
     observed (:attr:`~profocus_graph.contracts.DecideInput.start_hops`), but at the step cap or at a
