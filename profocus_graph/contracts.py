@@ -310,6 +310,9 @@ class DecisionCandidate(_Frozen):
     """A navigable neighbour of the current waypoint (else reached along known edges)."""
     memory: tuple[str, ...] = ()
     """Memory-bank contexts along the root→candidate path, oldest first, bounded in size."""
+    start_hops: int | None = None
+    """Fewest observed edges from the episode's start to this candidate (an upper bound of the true
+    graph's count); None when not given (the NavGPT- and MapGPT-style inputs)."""
 
 
 class DecideInput(_Frozen):

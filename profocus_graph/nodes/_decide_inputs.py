@@ -69,11 +69,18 @@ def _current_context(state: ProFocusState) -> str:
     return "\n".join(lines)
 
 
-def _start_hops(state: ProFocusState) -> int | None:
+def _hops_from_start(state: ProFocusState) -> dict[str, int]:
+    """Observed edges from the episode's start to every known waypoint ({} before the first step)."""
     trajectory = state.get("trajectory") or []
     if not trajectory:
+        return {}
+    return KnownGraph.from_edges(state.get("known_edges") or []).hops_from(trajectory[0])
+
+
+def _start_hops(state: ProFocusState) -> int | None:
+    if not (state.get("trajectory") or []):
         return None
-    return KnownGraph.from_edges(state.get("known_edges") or []).hops(trajectory[0], state["viewpoint"])
+    return _hops_from_start(state).get(state["viewpoint"])
 
 
 def _base(state: ProFocusState, ctx: Context) -> dict[str, Any]:
@@ -98,6 +105,7 @@ async def _top_k(state: ProFocusState, ctx: Context, bank: MemoryBank) -> Prepar
     labels = state.get("labels") or {}
     adjacent = {c.waypoint: c for c in candidates_of(state)}
     shown: set[str] = set()  # memory already given with an earlier candidate of this decision
+    hops = _hops_from_start(state)
     out = []
     for p in state.get("top_k") or []:
         vp = p["viewpoint"]
@@ -118,6 +126,7 @@ async def _top_k(state: ProFocusState, ctx: Context, bank: MemoryBank) -> Prepar
                 path=tuple(labels.get(v, v) for v in p["path"]),
                 adjacent=adj is not None,
                 memory=memory,
+                start_hops=hops.get(vp),
             )
         )
     inp = DecideInput(**_base(state, ctx), current_context=_current_context(state), candidates=tuple(out))
@@ -141,6 +150,7 @@ async def _all_candidates(state: ProFocusState, ctx: Context, bank: MemoryBank) 
     tree_nodes = {n["id"]: n for n in (state.get("tree") or {}).get("nodes", [])}
     seen = {v for e in state.get("known_edges") or [] for v in e[:2]}
     shown: set[str] = set()
+    hops = _hops_from_start(state)
     out = []
     for vp in sorted(seen - visited, key=lambda v: label_order(labels.get(v, v))):
         adj, node = adjacent.get(vp), tree_nodes.get(vp)
@@ -159,6 +169,7 @@ async def _all_candidates(state: ProFocusState, ctx: Context, bank: MemoryBank) 
                 path=tuple(labels.get(v, v) for v in (*route, vp)) if node is not None else (),
                 adjacent=adj is not None,
                 memory=memory,
+                start_hops=hops.get(vp),
             )
         )
     inp = DecideInput(**_base(state, ctx), current_context=_current_context(state), candidates=tuple(out))

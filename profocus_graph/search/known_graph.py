@@ -108,6 +108,20 @@ class KnownGraph:
             frontier = nxt
         return None
 
+    def hops_from(self, source: str) -> dict[str, int]:
+        """Fewest observed edges from ``source`` to every node reachable over observed edges
+        (breadth first; ``source`` itself at 0). Each count is an upper bound of the true graph's."""
+        out, frontier = {source: 0}, [source]
+        while frontier:
+            nxt = []
+            for v in frontier:
+                for u in self._adj.get(v, {}):
+                    if u not in out:
+                        out[u] = out[v] + 1
+                        nxt.append(u)
+            frontier = nxt
+        return out
+
     def distances_from(self, source: str) -> Mapping[str, float]:
         """Shortest metres from ``source`` to every node reachable over observed edges.
 

@@ -401,3 +401,7 @@ def test_known_graph_counts_the_fewest_observed_edges():
     assert graph.hops("s", "g") == 2  # the fewest edges, not the shortest metres (3 edges, 3 m)
     assert graph.hops("s", "s") == 0 and graph.hops("s", "c") == 2
     assert graph.hops("s", "elsewhere") is None
+    every = graph.hops_from("s")
+    assert every == {"s": 0, "a": 1, "b": 1, "g": 2, "c": 2}
+    assert all(graph.hops("s", v) == n for v, n in every.items())
+    assert graph.hops_from("elsewhere") == {"elsewhere": 0}

@@ -70,8 +70,17 @@ def test_the_decision_is_told_how_many_observed_edges_lie_between_the_start_and_
     }
     prep = asyncio.run(prepare(state, Context(reasoning="all-candidates"), InMemoryStore()))
     assert prep.input.start_hops == 1
+    assert {c.label: c.start_hops for c in prep.input.candidates} == {"W3": 2}  # c-b-d
     state["known_edges"] = state["known_edges"][:2] + state["known_edges"][3:]
     prep = asyncio.run(prepare(state, Context(reasoning="all-candidates"), InMemoryStore()))
+    assert prep.input.start_hops == 2
+    assert {c.label: c.start_hops for c in prep.input.candidates} == {"W3": 3}  # c-a-b-d
+    # ProFocus's top-k candidates carry the count too
+    state["top_k"] = [
+        {"viewpoint": "d", "path": ["c", "a", "b", "d"], "distance": 2.0, "q": 0.6, "v_path": 0.5, "score": 0.4}
+    ]
+    prep = asyncio.run(prepare(state, Context(reasoning="bd-mcts"), InMemoryStore()))
+    assert [(c.label, c.start_hops) for c in prep.input.candidates] == [("W3", 3)]
     assert prep.input.start_hops == 2
 
 

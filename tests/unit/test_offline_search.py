@@ -267,3 +267,49 @@ def test_next_rooms_names_only_rooms_the_vocabulary_knows():
         assert room in rooms, room
         assert set(nxt) <= rooms, (room, set(nxt) - rooms)
         assert room not in nxt, room
+
+
+def test_a_search_keeps_within_the_longest_path_of_the_start():
+    """A search steps beyond ``search_max_hops`` observed edges from the start only when nothing is within."""
+    most = DEFAULT.search_max_hops
+    assert most == 6
+
+    def cands(far_hops, near_hops=3):
+        return (  # the far one is the better valued
+            DecisionCandidate(
+                waypoint="a",
+                label="W7",
+                heading=0.0,
+                distance=2.0,
+                semantic_value=0.9,
+                path=("W0", "W7"),
+                start_hops=far_hops,
+            ),
+            DecisionCandidate(
+                waypoint="b",
+                label="W8",
+                heading=90.0,
+                distance=2.0,
+                semantic_value=0.5,
+                path=("W0", "W8"),
+                start_hops=near_hops,
+            ),
+        )
+
+    assert _decide(3, candidates=cands(most)).waypoint == "W7"  # within: the better one
+    assert _decide(3, candidates=cands(most + 1)).waypoint == "W8"  # beyond: the one within
+    assert _decide(3, candidates=cands(most + 1, most + 2)).waypoint == "W7"  # nothing within: as before
+    assert _decide(3, candidates=cands(most + 1, None)).waypoint == "W8"  # a count not given is within
+    unlimited = offline_roles(search_min_length=False, search_max_hops=None)
+    assert _decide(3, candidates=cands(most + 1), roles=unlimited).waypoint == "W7"
+    # a route is not held: it has its own length to go by
+    route = DecideInput(
+        instruction="Walk down the hall, turn left at the sofa and walk past the kitchen.",
+        trajectory_caption="",
+        current_context="",
+        candidates=cands(most + 1),
+        step=1,
+        trajectory=_traj(1),
+    )
+    assert not situation(route.instruction, (), (), route.trajectory, 1).search
+    assert ROLES["decider"].invoke(route).waypoint == "W7"

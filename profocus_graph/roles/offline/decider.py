@@ -63,6 +63,11 @@ fifth look: no stop nearer the start than the shortest path").
   lost its way: one with no neighbour in view that it has not stood on (``lost_below`` None, the
   default; a number makes a route lost when its best neighbour is worth less than that).
 * A candidate the agent has already stood on loses ``revisit``.
+* An object search does not step to a candidate more than ``search_max_hops`` (6) observed edges
+  from the start (``DecisionCandidate.start_hops``) while another is within: the longest R2R or
+  REVERIE path but a handful, as ``stop_min_hops`` is the shortest (REVERIE v2 train: 51 of 4,071
+  paths have 7 edges or more; the nearest viewpoint that sees the target is within 6 of the start
+  in 996 of 1,000 episodes). A route has its own length to go by (rule 3).
 
 The BD-MCTS score thus orders what the tree offers, but the decision re-reads the neighbours in
 the current context, as the paper's decision agent reads S_t: measured on R2R (train), ranking by
@@ -284,6 +289,18 @@ def rank_candidates(inp: DecideInput, sit: Situation, style: str = "profocus") -
     return sorted(ranked, key=lambda vc: (-vc[0], vc[1].label))
 
 
+def _within_reach(
+    ranked: Sequence[tuple[float, DecisionCandidate]], sit: Situation
+) -> Sequence[tuple[float, DecisionCandidate]]:
+    """A search's candidates within ``search_max_hops`` observed edges of the start, when there are
+    any (a candidate whose count is not given is within); a route's, all of them."""
+    most = sit.settings.search_max_hops
+    if not sit.search or not most:
+        return ranked
+    within = [(v, c) for v, c in ranked if c.start_hops is None or c.start_hops <= most]
+    return within or ranked
+
+
 def _choose(ranked: Sequence[tuple[float, DecisionCandidate]], margin: float) -> tuple[float, DecisionCandidate]:
     """The pick among the candidates within ``margin`` of the best (see module doc for the ties)."""
     best = ranked[0][0]
@@ -308,7 +325,7 @@ def decide(inp: DecideInput, *, style: str = "profocus", settings: OfflineSettin
     stop = should_stop(inp, sit, ranked)
     if stop is not None:
         return stop
-    value, choice = _choose(ranked, settings.margin)
+    value, choice = _choose(_within_reach(ranked, sit), settings.margin)
     progress = sit.progress
     where = (
         "searching" if sit.search else f"clause {min(progress.clause, progress.n_clauses - 1) + 1}/{progress.n_clauses}"

@@ -153,6 +153,14 @@ class OfflineSettings:
     at moves 1–3 and 27 of those succeeded (99.6 % of the split's reference paths have 4 edges or
     more); the rule waits 3–5 moves there, 3.0–3.5 for 919 of 1,000 searches (evals/README, "After
     the held-out look: a search stops no earlier than a route")."""
+    search_max_hops: int | None = 6
+    """A search does not step to a candidate more than this many observed edges from the start
+    (:attr:`~profocus_graph.contracts.DecisionCandidate.start_hops`) while another is within: on
+    REVERIE v2 train the nearest viewpoint that sees the target is at most 6 edges from the start in
+    996 of 1,000 episodes (seed 3), and 98.7 % of the reference paths are 4–6 edges. On REVERIE v2
+    train (1,000, seeds 3 / 1 / 2) SR went 30.7 / 32.0 / 32.6 → 31.1 / 33.6 / 34.0 (65 won, 31 lost;
+    evals/README, "After the sixth look: a search keeps within the longest path of the start").
+    None: no limit (the sixth look's roles)."""
     search_budget: float = 14.0
     """Moves after which a search that has not seen its target stops anyway."""
     search_target: float = 0.8
