@@ -269,9 +269,10 @@ def test_next_rooms_names_only_rooms_the_vocabulary_knows():
         assert room not in nxt, room
 
 
-def test_a_search_keeps_within_the_longest_path_of_the_start():
-    """A search steps beyond ``search_max_hops`` observed edges from the start only when nothing is within."""
-    most = DEFAULT.search_max_hops
+def test_a_walk_keeps_within_the_longest_path_of_the_start():
+    """A search or a route steps beyond ``step_max_hops`` observed edges from the start only when
+    nothing is within."""
+    most = DEFAULT.step_max_hops
     assert most == 6
 
     def cands(far_hops, near_hops=3):
@@ -300,16 +301,22 @@ def test_a_search_keeps_within_the_longest_path_of_the_start():
     assert _decide(3, candidates=cands(most + 1)).waypoint == "W8"  # beyond: the one within
     assert _decide(3, candidates=cands(most + 1, most + 2)).waypoint == "W7"  # nothing within: as before
     assert _decide(3, candidates=cands(most + 1, None)).waypoint == "W8"  # a count not given is within
-    unlimited = offline_roles(search_min_length=False, search_max_hops=None)
+    unlimited = offline_roles(search_min_length=False, step_max_hops=None)
     assert _decide(3, candidates=cands(most + 1), roles=unlimited).waypoint == "W7"
-    # a route is not held: it has its own length to go by
-    route = DecideInput(
-        instruction="Walk down the hall, turn left at the sofa and walk past the kitchen.",
-        trajectory_caption="",
-        current_context="",
-        candidates=cands(most + 1),
-        step=1,
-        trajectory=_traj(1),
-    )
-    assert not situation(route.instruction, (), (), route.trajectory, 1).search
-    assert ROLES["decider"].invoke(route).waypoint == "W7"
+
+    # a route the same
+    def route(candidates, roles=ROLES):
+        inp = DecideInput(
+            instruction="Walk down the hall, turn left at the sofa and walk past the kitchen.",
+            trajectory_caption="",
+            current_context="",
+            candidates=candidates,
+            step=1,
+            trajectory=_traj(1),
+        )
+        assert not situation(inp.instruction, (), (), inp.trajectory, 1).search
+        return roles["decider"].invoke(inp).waypoint
+
+    assert route(cands(most)) == "W7"
+    assert route(cands(most + 1)) == "W8"
+    assert route(cands(most + 1), roles=offline_roles(step_max_hops=None)) == "W7"

@@ -63,11 +63,11 @@ fifth look: no stop nearer the start than the shortest path").
   lost its way: one with no neighbour in view that it has not stood on (``lost_below`` None, the
   default; a number makes a route lost when its best neighbour is worth less than that).
 * A candidate the agent has already stood on loses ``revisit``.
-* An object search does not step to a candidate more than ``search_max_hops`` (6) observed edges
-  from the start (``DecisionCandidate.start_hops``) while another is within: the longest R2R or
-  REVERIE path but a handful, as ``stop_min_hops`` is the shortest (REVERIE v2 train: 51 of 4,071
-  paths have 7 edges or more; the nearest viewpoint that sees the target is within 6 of the start
-  in 996 of 1,000 episodes). A route has its own length to go by (rule 3).
+* No walk steps to a candidate more than ``step_max_hops`` (6) observed edges from the start
+  (``DecisionCandidate.start_hops``) while another is within: the longest R2R or REVERIE path but a
+  handful, as ``stop_min_hops`` is the shortest (REVERIE v2 train: 51 of 4,071 paths have 7 edges or
+  more; the nearest viewpoint that sees the target is within 6 of the start in 996 of 1,000
+  episodes; R2R train paths have at most 6).
 
 The BD-MCTS score thus orders what the tree offers, but the decision re-reads the neighbours in
 the current context, as the paper's decision agent reads S_t: measured on R2R (train), ranking by
@@ -292,10 +292,10 @@ def rank_candidates(inp: DecideInput, sit: Situation, style: str = "profocus") -
 def _within_reach(
     ranked: Sequence[tuple[float, DecisionCandidate]], sit: Situation
 ) -> Sequence[tuple[float, DecisionCandidate]]:
-    """A search's candidates within ``search_max_hops`` observed edges of the start, when there are
-    any (a candidate whose count is not given is within); a route's, all of them."""
-    most = sit.settings.search_max_hops
-    if not sit.search or not most:
+    """The candidates within ``step_max_hops`` observed edges of the start, when there are any (a
+    candidate whose count is not given is within); else all of them."""
+    most = sit.settings.step_max_hops
+    if not most:
         return ranked
     within = [(v, c) for v, c in ranked if c.start_hops is None or c.start_hops <= most]
     return within or ranked

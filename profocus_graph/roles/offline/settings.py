@@ -153,14 +153,6 @@ class OfflineSettings:
     at moves 1–3 and 27 of those succeeded (99.6 % of the split's reference paths have 4 edges or
     more); the rule waits 3–5 moves there, 3.0–3.5 for 919 of 1,000 searches (evals/README, "After
     the held-out look: a search stops no earlier than a route")."""
-    search_max_hops: int | None = 6
-    """A search does not step to a candidate more than this many observed edges from the start
-    (:attr:`~profocus_graph.contracts.DecisionCandidate.start_hops`) while another is within: on
-    REVERIE v2 train the nearest viewpoint that sees the target is at most 6 edges from the start in
-    996 of 1,000 episodes (seed 3), and 98.7 % of the reference paths are 4–6 edges. On REVERIE v2
-    train (1,000, seeds 3 / 1 / 2) SR went 30.7 / 32.0 / 32.6 → 31.1 / 33.6 / 34.0 (65 won, 31 lost;
-    evals/README, "After the sixth look: a search keeps within the longest path of the start").
-    None: no limit (the sixth look's roles)."""
     search_budget: float = 14.0
     """Moves after which a search that has not seen its target stops anyway."""
     search_target: float = 0.8
@@ -235,6 +227,18 @@ class OfflineSettings:
     seed at a target within reach, and without it SR went 38.7 / 36.9 / 38.8 → 39.1 / 37.5 / 39.4
     (22 won, 6 lost; evals/README, "After the sixth look: a caption room does not hold back a
     route's stop")."""
+    step_max_hops: int | None = 6
+    """No step (of a route or a search) to a candidate more than this many edges from the start over
+    the edges observed (:attr:`~profocus_graph.contracts.DecisionCandidate.start_hops`) while another
+    candidate is within: the longest R2R or REVERIE path but a handful, as :attr:`stop_min_hops` is
+    the shortest (R2R train paths are 3–6 edges; REVERIE v2 train 51 of 4,071 are 7 or more, and the
+    nearest viewpoint that sees the target is at most 6 edges from the start in 996 of 1,000
+    episodes, seed 3). On train (1,000, seeds 3 / 1 / 2) searches first: REVERIE v2 SR 30.7 / 32.0 /
+    32.6 → 31.1 / 33.6 / 34.0 (65 won, 31 lost); then routes too: R2R 39.1 / 37.4 / 39.4 → 39.6 /
+    38.3 / 40.4 (41 won, 17 lost) (evals/README, "After the sixth look: a search keeps within the
+    longest path of the start" and "… and so does a route"). The bundled world's paths run to 7
+    edges: its routes lose there (SR 66.0 → 65.5, SPL 58.3 → 56.7). None: no limit (the sixth
+    look's roles)."""
     stop_min_hops: int | None = 4
     """No stop (of a route or a search) fewer than this many edges from the start over the edges
     observed (:attr:`~profocus_graph.contracts.DecideInput.start_hops`), but at the step cap or at a
