@@ -237,8 +237,9 @@ class OfflineSettings:
     32.6 → 31.1 / 33.6 / 34.0 (65 won, 31 lost); then routes too: R2R 39.1 / 37.4 / 39.4 → 39.6 /
     38.3 / 40.4 (41 won, 17 lost) (evals/README, "After the sixth look: a search keeps within the
     longest path of the start" and "… and so does a route"). The bundled world's paths run to 7
-    edges: its routes lose there (SR 66.0 → 65.5, SPL 58.3 → 56.7). None: no limit (the sixth
-    look's roles)."""
+    edges: its routes lose there (SR 66.0 → 65.5, SPL 58.3 → 56.7). Held out (the seventh look, with
+    :attr:`caption_room_veto` off) REVERIE gained 4.2 points of SR and R2R lost 0.1. None: no limit
+    (the sixth look's roles)."""
     stop_min_hops: int | None = 4
     """No stop (of a route or a search) fewer than this many edges from the start over the edges
     observed (:attr:`~profocus_graph.contracts.DecideInput.start_hops`), but at the step cap or at a
