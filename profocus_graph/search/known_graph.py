@@ -92,21 +92,7 @@ class KnownGraph:
 
         An upper bound of the true graph's count: the true graph may join them by edges not yet observed.
         """
-        if a == b:
-            return 0
-        frontier, seen, n = [a], {a}, 0
-        while frontier:
-            n += 1
-            nxt = []
-            for v in frontier:
-                for u in self._adj.get(v, {}):
-                    if u == b:
-                        return n
-                    if u not in seen:
-                        seen.add(u)
-                        nxt.append(u)
-            frontier = nxt
-        return None
+        return self.hops_from(a).get(b)
 
     def hops_from(self, source: str) -> dict[str, int]:
         """Fewest observed edges from ``source`` to every node reachable over observed edges
