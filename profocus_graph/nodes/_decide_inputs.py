@@ -77,13 +77,9 @@ def _hops_from_start(state: ProFocusState) -> dict[str, int]:
     return KnownGraph.from_edges(state.get("known_edges") or []).hops_from(trajectory[0])
 
 
-def _start_hops(state: ProFocusState) -> int | None:
-    if not (state.get("trajectory") or []):
-        return None
-    return _hops_from_start(state).get(state["viewpoint"])
-
-
-def _base(state: ProFocusState, ctx: Context) -> dict[str, Any]:
+def _base(state: ProFocusState, ctx: Context, hops: dict[str, int] | None = None) -> dict[str, Any]:
+    """The fields every decision input shares; ``hops``: :func:`_hops_from_start`, when already read."""
+    hops = _hops_from_start(state) if hops is None else hops
     return {
         "instruction": state["instruction"],
         "trajectory_caption": state.get("trajectory_caption") or "",
@@ -92,7 +88,7 @@ def _base(state: ProFocusState, ctx: Context) -> dict[str, Any]:
         "trajectory": history_of(state),
         "objects": objects_of(state),
         "answers": answers_of(state),
-        "start_hops": _start_hops(state),
+        "start_hops": hops.get(state["viewpoint"]),
     }
 
 
@@ -129,7 +125,7 @@ async def _top_k(state: ProFocusState, ctx: Context, bank: MemoryBank) -> Prepar
                 start_hops=hops.get(vp),
             )
         )
-    inp = DecideInput(**_base(state, ctx), current_context=_current_context(state), candidates=tuple(out))
+    inp = DecideInput(**_base(state, ctx, hops), current_context=_current_context(state), candidates=tuple(out))
     return _prepared(inp)
 
 
@@ -172,7 +168,7 @@ async def _all_candidates(state: ProFocusState, ctx: Context, bank: MemoryBank) 
                 start_hops=hops.get(vp),
             )
         )
-    inp = DecideInput(**_base(state, ctx), current_context=_current_context(state), candidates=tuple(out))
+    inp = DecideInput(**_base(state, ctx, hops), current_context=_current_context(state), candidates=tuple(out))
     return _prepared(inp)
 
 

@@ -275,27 +275,19 @@ def test_a_walk_keeps_within_the_longest_path_of_the_start():
     most = DEFAULT.step_max_hops
     assert most == 6
 
-    def cands(far_hops, near_hops=3):
-        return (  # the far one is the better valued
-            DecisionCandidate(
-                waypoint="a",
-                label="W7",
-                heading=0.0,
-                distance=2.0,
-                semantic_value=0.9,
-                path=("W0", "W7"),
-                start_hops=far_hops,
-            ),
-            DecisionCandidate(
-                waypoint="b",
-                label="W8",
-                heading=90.0,
-                distance=2.0,
-                semantic_value=0.5,
-                path=("W0", "W8"),
-                start_hops=near_hops,
-            ),
+    def one(label, heading, value, hops):
+        return DecisionCandidate(
+            waypoint=label,
+            label=label,
+            heading=heading,
+            distance=2.0,
+            semantic_value=value,
+            path=("W0", label),
+            start_hops=hops,
         )
+
+    def cands(far_hops, near_hops=3):  # the far one is the better valued
+        return one("W7", 0.0, 0.9, far_hops), one("W8", 90.0, 0.5, near_hops)
 
     assert _decide(3, candidates=cands(most)).waypoint == "W7"  # within: the better one
     assert _decide(3, candidates=cands(most + 1)).waypoint == "W8"  # beyond: the one within
